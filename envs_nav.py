@@ -1,0 +1,165 @@
+"""2D point navigation in dynamic environments (paper Section IV-B, Figs. 2 and 8).
+
+State (x, y) in [-1, 1]^2; action = velocity, clipped to [-0.1, 0.1]^2; reward per step
+-||pos - goal||_2 - 0.05 ||a||^2; the episode ends when |x - gx| < 0.01 and
+|y - gy| < 0.01, or after H steps.  A move is refused (the agent stays put) when the
+segment from the old to the new position touches an obstacle or puddle (static pymunk
+shapes) or leaves [-1, 1]^2, so no step can tunnel through a corner.
+
+  Case I   (GoalNav):     start (0, 0), the goal moves in [-0.5, 0.5]^2.
+  Case II  (ObstacleNav): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square moves.
+  Case III (PuddleNav):   start (0, 0), three puddles (radii 0.1, 0.15, 0.2) and the
+                          goal move in [-0.5, 0.5]^2.
+
+A task is a numpy vector (the environment feature SO-CMA uses): the goal, the square's
+centre, or the three puddle centres followed by the goal.  The behaviour of an episode,
+eq. (19), is the (H, 2) trace of positions before each step, start included, padded with
+the last position after early termination.
+"""
+import gymnasium
+import numpy as np
+import pymunk
+
+BOUND = 0.1              # action bound
+CTRL_COST = 0.05         # weight of ||a||^2 in the reward
+GOAL_TOL = 0.01          # |x - gx| < GOAL_TOL and |y - gy| < GOAL_TOL ends the episode
+
+
+class NavEnv(gymnasium.Env):
+    """The point agent; subclasses say where the start, goal and shapes are."""
+
+    start = np.zeros(2)
+    task_dim = 2
+    _filter = pymunk.ShapeFilter()
+
+    def __init__(self, horizon=100):
+        self.horizon = horizon
+        self.observation_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float64)
+        self.action_space = gymnasium.spaces.Box(-BOUND, BOUND, (2,), np.float64)
+        self.space = pymunk.Space()
+        self.goal = np.zeros(2)
+        self.set_task(self.original_task(np.random.default_rng(0)))
+        self.reset()
+
+    # ------------------------------------------------------------ tasks
+    def original_task(self, rng):
+        """The task of the original environment M_1 (drawn from rng where it is random)."""
+        return self.sample_task(rng)
+
+    def sample_task(self, rng):
+        raise NotImplementedError
+
+    def set_task(self, task):
+        task = np.array(task, dtype=float)
+        if task.shape != (self.task_dim,):
+            raise ValueError(f"{type(self).__name__} task must have {self.task_dim} numbers")
+        if np.array_equal(task, getattr(self, "task", None)):
+            return
+        self.task = task
+        self.space.remove(*self.space.shapes)
+        self._build(task)
+
+    def task_feature(self):
+        """The environment feature mu (for SO-CMA): a copy of the task vector."""
+        return self.task.copy()
+
+    def _build(self, task):
+        """Place the goal and add the static shapes of this task to self.space."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------ dynamics
+    def blocked(self, p, q):
+        """True when the move p -> q leaves [-1, 1]^2 or its segment touches a shape."""
+        if not (abs(q[0]) <= 1.0 and abs(q[1]) <= 1.0):      # also True for NaN
+            return True
+        return bool(self.space.shapes) and self.space.segment_query_first(
+            (p[0], p[1]), (q[0], q[1]), 0.0, self._filter) is not None
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.pos = self.start.astype(float)
+        self.t = 0
+        self.trace = np.empty((self.horizon, 2))
+        return self.pos.copy(), {}
+
+    def step(self, action):
+        a = np.clip(action, -BOUND, BOUND)
+        self.trace[self.t] = self.pos
+        new = self.pos + a
+        if not self.blocked(self.pos, new):
+            self.pos = new
+        self.t += 1
+        reward = -float(np.hypot(*(self.pos - self.goal))) - CTRL_COST * float(a @ a)
+        terminated = bool(np.all(np.abs(self.pos - self.goal) < GOAL_TOL))
+        truncated = self.t >= self.horizon and not terminated
+        if terminated or truncated:
+            self.trace[self.t:] = self.pos
+        return self.pos.copy(), reward, terminated, truncated, {}
+
+    def behaviour(self):
+        """Eq. (19): the (H, 2) positions before each step of the last episode, padded."""
+        return self.trace.copy()
+
+
+class GoalNav(NavEnv):
+    """Case I: the goal moves (the reward function changes)."""
+
+    def sample_task(self, rng):
+        return rng.uniform(-0.5, 0.5, size=2)
+
+    def _build(self, task):
+        self.goal = task.copy()
+
+
+class ObstacleNav(NavEnv):
+    """Case II: a 0.6 x 0.6 square obstacle moves (the transition function changes)."""
+
+    start = np.array([0.0, -0.5])
+    goal_pos = np.array([0.0, 0.5])
+    half = 0.3
+
+    def original_task(self, rng):
+        """The authors' original environment: the square off the straight path."""
+        return np.array([0.5, 0.5])
+
+    def sample_task(self, rng):
+        """New environments: centre within +-0.1 of the origin, blocking the straight path."""
+        return rng.uniform(-0.1, 0.1, size=2)
+
+    def _build(self, task):
+        self.goal = self.goal_pos.copy()
+        cx, cy, h = task[0], task[1], self.half
+        corners = [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)]
+        self.space.add(pymunk.Poly(self.space.static_body, corners))
+
+
+class PuddleNav(NavEnv):
+    """Case III, the complex case: three puddles and the goal move (both functions change)."""
+
+    radii = (0.1, 0.15, 0.2)
+    task_dim = 8
+    margin = 0.05        # no puddle comes closer than this to the start or the goal
+
+    def sample_task(self, rng):
+        while True:      # rejection sampling: start and goal stay outside every puddle
+            task = rng.uniform(-0.5, 0.5, size=8)
+            centres, goal = task[:6].reshape(3, 2), task[6:]
+            clear = [np.hypot(*(c - p)) > r + self.margin
+                     for c, r in zip(centres, self.radii) for p in (self.start, goal)]
+            if all(clear):
+                return task
+
+    def _build(self, task):
+        self.goal = task[6:].copy()
+        for c, r in zip(task[:6].reshape(3, 2), self.radii):
+            self.space.add(pymunk.Circle(self.space.static_body, r, (c[0], c[1])))
+
+
+CASES = {1: GoalNav, 2: ObstacleNav, 3: PuddleNav}
+
+
+def make(case, horizon=100):
+    """The navigation environment of `case` (1, 2 or 3) with horizon H."""
+    if case not in CASES:
+        raise ValueError(f"unknown navigation case {case!r}; choose from {sorted(CASES)}")
+    return CASES[case](horizon)

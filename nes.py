@@ -1,0 +1,225 @@
+"""Natural evolution strategies with instance weights (paper Sections II-A and III).
+
+Eqs. (7)-(8): the Gaussian-perturbation gradient estimator; eq. (13): its weighted form;
+Algorithm 1: perturbations rebuilt from integer seeds, so only seeds and scalars (plus
+theta, broadcast once per generation, as the paper's Remark on scalability says) cross a
+process boundary; Algorithm 2: one ES generation, run by `evolve`.
+
+The policy is a numpy MLP, obs -> 128 -> ReLU -> 128 -> ReLU -> act -> tanh * bound,
+stored as one flat parameter vector theta.  The fitness fed to eq. (13) is the rank
+utility of the authors' code (see `rank_utility`), not the raw return.
+"""
+import multiprocessing
+import signal
+import warnings
+
+import numpy as np
+
+HIDDEN = (128, 128)
+
+
+# ---------------------------------------------------------------- the policy
+def layer_shapes(obs_dim, act_dim, hidden=HIDDEN):
+    """[(fan_in, fan_out), ...] of the MLP's affine layers."""
+    sizes = [obs_dim, *hidden, act_dim]
+    return list(zip(sizes[:-1], sizes[1:]))
+
+
+def num_params(obs_dim, act_dim, hidden=HIDDEN):
+    """d = len(theta); 17,154 for navigation (2 -> 128 -> 128 -> 2)."""
+    return sum(i * o + o for i, o in layer_shapes(obs_dim, act_dim, hidden))
+
+
+def init_theta(obs_dim, act_dim, rng, hidden=HIDDEN):
+    """A random theta: each weight and bias uniform in +-1/sqrt(fan_in) (PyTorch's default)."""
+    parts = []
+    for i, o in layer_shapes(obs_dim, act_dim, hidden):
+        bound = 1.0 / np.sqrt(i)
+        parts.append(rng.uniform(-bound, bound, size=i * o + o))
+    return np.concatenate(parts)
+
+
+def unflatten(theta, obs_dim, act_dim, hidden=HIDDEN):
+    """Views [(W (fan_in, fan_out), b (fan_out,)), ...] into the flat theta (no copy)."""
+    layers, k = [], 0
+    for i, o in layer_shapes(obs_dim, act_dim, hidden):
+        W = theta[k:k + i * o].reshape(i, o)
+        b = theta[k + i * o:k + i * o + o]
+        layers.append((W, b))
+        k += i * o + o
+    return layers
+
+
+def mlp(layers, obs, bound):
+    """The policy's action for one observation: tanh of the last layer, times `bound`."""
+    x = obs
+    for W, b in layers[:-1]:
+        x = np.maximum(x @ W + b, 0.0)          # ReLU
+    W, b = layers[-1]
+    return np.tanh(x @ W + b) * bound
+
+
+def rollout(env, theta, hidden=HIDDEN):
+    """One episode of the deterministic policy theta: (return, behaviour b(pi_theta))."""
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    layers = unflatten(theta, obs_dim, act_dim, hidden)
+    bound = env.action_space.high
+    obs, _ = env.reset()
+    total = 0.0
+    while True:
+        obs, reward, terminated, truncated, _ = env.step(mlp(layers, obs, bound))
+        total += reward
+        if terminated or truncated:
+            return total, env.behaviour()
+
+
+# ---------------------------------------------------------------- the estimator
+def perturbation(key, d):
+    """Algorithm 1: eps ~ N(0, I_d), rebuilt on any process from its integer seed `key`.
+
+    `key` is a tuple of non-negative ints (run seed, stream, change, generation, pair);
+    the same key gives the same eps on every worker, whatever the worker count."""
+    return np.random.default_rng(key).standard_normal(d)
+
+
+def rank_utility(f):
+    """The fitness shaping of the authors' code: f (m,) returns -> u (m,) utilities.
+
+    u_k = max(0, log2(m/2 + 1) - log2 k) / sum_j max(0, log2(m/2 + 1) - log2 j) + 1/m,
+    k = 1 for the best return.  Every u_k > 0 and sum(u) = 2.  Non-finite returns rank
+    worst (ties among them broken by index, so the result is deterministic)."""
+    f = np.asarray(f, dtype=float)
+    m = len(f)
+    key = np.where(np.isfinite(f), f, -np.inf)
+    order = np.argsort(-key, kind="stable")     # best first
+    k = np.arange(1, m + 1)
+    raw = np.maximum(0.0, np.log2(m / 2 + 1) - np.log2(k))
+    u = np.empty(m)
+    u[order] = raw / raw.sum() + 1.0 / m
+    return u
+
+
+def weighted_gradient(eps, f, w, sigma):
+    """Eq. (13): grad J ~ 1/(m sigma) sum_i w_i f_i eps_i.  Eq. (8) is the case w = 1.
+
+    eps (m, d) perturbations, f (m,) fitness (here: rank utilities), w (m,) weights."""
+    m = len(f)
+    return (np.asarray(w) * np.asarray(f)) @ eps / (m * sigma)
+
+
+def gradient_step(theta, grad, lr):
+    """theta <- theta + alpha * grad (Algorithms 1-2, plain gradient ascent)."""
+    return theta + lr * grad
+
+
+def antithetic(eps_half):
+    """(m/2, d) -> (m, d): rows eps_1, -eps_1, eps_2, -eps_2, ... (mirrored sampling)."""
+    return np.stack([eps_half, -eps_half], axis=1).reshape(-1, eps_half.shape[1])
+
+
+# ---------------------------------------------------------------- the workers
+_env = None     # each worker process builds its environment once and reuses it
+
+
+def _init_worker(make_env):
+    global _env
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
+    _env = make_env()
+
+
+def _run_jobs(env, theta, task, sigma, jobs):
+    """Evaluate jobs [(index, key or None)]: None is theta itself, a key a +-eps pair.
+
+    Returns [(index, [returns], [behaviours])] -- scalars and traces, never eps."""
+    env.set_task(task)
+    out = []
+    for index, key in jobs:
+        if key is None:
+            r, b = rollout(env, theta)
+            out.append((index, [r], [b]))
+        else:
+            eps = perturbation(key, theta.size)
+            r1, b1 = rollout(env, theta + sigma * eps)
+            r2, b2 = rollout(env, theta - sigma * eps)
+            out.append((index, [r1, r2], [b1, b2]))
+    return out
+
+
+def _run_chunk(args):
+    return _run_jobs(_env, *args)
+
+
+class Evaluator:
+    """Evaluates theta and its antithetic population, in-process or on a persistent Pool.
+
+    make_env: a picklable callable returning an environment (the workers build their own).
+    workers: 1 runs in this process; N > 1 starts one multiprocessing.Pool of N processes
+    for the whole run.  start_method: None (the platform default), 'fork', 'spawn' or
+    'forkserver'.  Use as a context manager so the pool never outlives the run."""
+
+    def __init__(self, make_env, workers=1, start_method=None):
+        self.workers = workers
+        self.env = make_env()
+        self.pool = None
+        if workers > 1:
+            ctx = multiprocessing.get_context(start_method)
+            self.pool = ctx.Pool(workers, initializer=_init_worker, initargs=(make_env,))
+
+    def evaluate(self, theta, task, keys, sigma):
+        """theta (d,), keys: m/2 seed keys -> (r_theta, b_theta, f (m,), b (m, ...)).
+
+        Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k."""
+        jobs = [(0, None)] + [(k + 1, key) for k, key in enumerate(keys)]
+        if self.pool is None:
+            results = _run_jobs(self.env, theta, task, sigma, jobs)
+        else:
+            chunks = [(theta, task, sigma, jobs[c::self.workers]) for c in range(self.workers)]
+            results = [r for part in self.pool.map(_run_chunk, chunks) for r in part]
+        results.sort(key=lambda item: item[0])
+        (_, [r_theta], [b_theta]), pairs = results[0], results[1:]
+        f = np.array([r for _, rs, _ in pairs for r in rs], dtype=float)
+        b = np.array([x for _, _, bs in pairs for x in bs])
+        return r_theta, b_theta, f, b
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.terminate()
+            self.pool.join()
+            self.pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+# ---------------------------------------------------------------- Algorithm 2
+def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
+           weight_fn=None, progress=None):
+    """Run `generations` generations of (instance-weighted) NES from theta on `task`.
+
+    weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1 (plain NES, eq. (8)).
+    seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)).
+    progress(g, r_theta) is called after each generation.
+    Returns theta, the per-generation return of the unperturbed theta (before its update),
+    and the behaviour of the final theta."""
+    if pop % 2 or pop <= 0:
+        raise ValueError(f"population must be even and positive, got {pop}")
+    returns = []
+    for g in range(generations):
+        keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
+        r_theta, _, f, b = evaluator.evaluate(theta, task, keys, sigma)
+        bad = ~np.isfinite(f)
+        if bad.any():
+            warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
+                          "return; ranked worst", RuntimeWarning, stacklevel=2)
+        u = rank_utility(f)
+        w = np.ones(pop) if weight_fn is None else weight_fn(g, f, b)
+        eps = antithetic(np.array([perturbation(key, theta.size) for key in keys]))
+        theta = gradient_step(theta, weighted_gradient(eps, u, w, sigma), lr)
+        returns.append(float(r_theta))
+        if progress is not None:
+            progress(g, r_theta)
+    r_final, b_final, _, _ = evaluator.evaluate(theta, task, [], sigma)
+    return theta, returns, b_final

@@ -1,0 +1,302 @@
+"""IW-IES from the command line: pre-train, change the environment, adapt (Algorithm 2).
+
+    python run.py --case 1 --metric qu          # Case I, IW-IES-Qu, the paper's settings
+    python run.py --case 2 --metric all         # the five methods of Table IV on Case II
+
+t = 1: plain NES in the original environment M_1 gives theta*_1 and b(pi_theta*_1)
+(cached on disk).  t >= 2: the environment changes to M_t and theta is adapted from
+theta*_{t-1} with the chosen metric; `--changes K` chains M_1 -> ... -> M_{K+1}.
+Writes one JSON file per (case, metric, change, seed) and a PNG learning curve to --out.
+"""
+import argparse
+import dataclasses
+import functools
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+import envs_nav
+import nes
+import weights
+
+# The authors' per-case settings (NOTES.md).  rho = 1 / tau of their scripts; decay_* is
+# the fraction of the adaptation generations over which 1/rho falls to 0.
+CASE_DEFAULTS = {
+    "1": dict(pretrain_generations=200, pretrain_lr=1e-2, generations=200, lr=1e-3,
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+    "2": dict(pretrain_generations=500, pretrain_lr=5e-3, generations=1000, lr=5e-3,
+              rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0),
+    "3": dict(pretrain_generations=500, pretrain_lr=1e-3, generations=500, lr=1e-3,
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+}
+METRIC_NAMES = {"fs": "FS", "ca": "CA", "n": "IW-IES-N", "qu": "IW-IES-Qu", "mix": "IW-IES-Mix"}
+PAPER_TABLE_IV = {"1": dict(fs=-49.12, ca=-37.94, n=-23.53, qu=-9.34, mix=-8.65),
+                  "2": dict(fs=-79.53, ca=-78.48, n=-38.59, qu=-78.50, mix=-31.43),
+                  "3": dict(fs=-42.91, ca=-39.67, n=-29.97, qu=-9.70, mix=-8.85)}
+
+
+def per_case(help):
+    return field(default=None, metadata={"help": help + " (default: per case, NOTES.md)"})
+
+
+def arg(default, help, **kw):
+    return field(default=default, metadata={"help": help, **kw})
+
+
+@dataclass
+class Config:
+    """Every hyperparameter, declared once; the CLI and the saved configuration come from it."""
+    case: str = arg("1", "1 = goal moves, 2 = obstacle moves, 3 = puddles and goal move",
+                    choices=sorted(CASE_DEFAULTS))
+    metric: str = arg("qu", "fs, ca, n, qu, mix, or all five on one theta*",
+                      choices=[*weights.METRICS, "all"])
+    seed: int = arg(0, "seed of the ES noise and of the initial theta")
+    env_seed: Optional[int] = arg(None, "seed of the environment sequence (default: --seed)")
+    changes: int = arg(1, "K environment changes M_1 -> ... -> M_{K+1}")
+    pop: int = arg(16, "population m (even: m/2 antithetic pairs)")
+    sigma: float = arg(0.05, "noise standard deviation sigma")
+    horizon: int = arg(100, "episode length H")
+    generations: Optional[int] = per_case("adaptation generations")
+    lr: Optional[float] = per_case("adaptation learning rate alpha")
+    pretrain_generations: Optional[int] = per_case("pre-training generations in M_1")
+    pretrain_lr: Optional[float] = per_case("pre-training learning rate")
+    schedule: str = arg("authors", "temperature schedule: authors (1/rho falls linearly to 0)"
+                        " or paper (rho += delta_rho)", choices=["authors", "paper"])
+    mixing: str = arg("product", "IW-IES-Mix rule: product (authors: softmax(N/rho_n + Qu/rho_q))"
+                      " or literal (eq. (18): softmax(N*Qu/rho_q))", choices=["product", "literal"])
+    rho_n: Optional[float] = per_case("initial novelty temperature rho_N")
+    rho_q: Optional[float] = per_case("initial quality temperature rho_Qu")
+    decay_n: Optional[float] = per_case("authors' schedule: fraction of generations over which 1/rho_N falls to 0")
+    decay_q: Optional[float] = per_case("authors' schedule: same for 1/rho_Qu")
+    delta_rho_n: Optional[float] = arg(None, "paper's rule: increment of rho_N per generation "
+                                       "(default: rho_N reaches 10 rho_N0 after the decay_n window)")
+    delta_rho_q: Optional[float] = arg(None, "paper's rule: same for rho_Qu")
+    workers: int = arg(os.cpu_count() or 1, "worker processes (1 = in-process, no pool)")
+    start_method: Optional[str] = arg(None, "multiprocessing start method (default: platform's)",
+                                      choices=["fork", "spawn", "forkserver"])
+    out: str = arg("runs", "directory for the results files and plots")
+    cache: Optional[str] = arg(None, "directory of cached pre-trained theta* (default: OUT/cache)")
+    log_every: Optional[int] = arg(None, "print progress every N generations (default: 10 lines a run)")
+    quiet: bool = arg(False, "print only the summary")
+
+
+# ---------------------------------------------------------------- configuration
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):            # one line and exit status 2, before any work
+        fail(message)
+
+
+def fail(message):
+    print(f"run.py: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def parse_config(argv=None):
+    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for f in dataclasses.fields(Config):
+        flag = "--" + f.name.replace("_", "-")
+        kind = f.type.__args__[0] if hasattr(f.type, "__args__") else f.type
+        if kind is bool:
+            parser.add_argument(flag, action="store_true", help=f.metadata["help"])
+        else:
+            parser.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"],
+                                choices=f.metadata.get("choices"))
+    cfg = Config(**vars(parser.parse_args(argv)))
+    for name, value in CASE_DEFAULTS[cfg.case].items():
+        if getattr(cfg, name) is None:
+            setattr(cfg, name, value)
+    validate(cfg)
+    if cfg.delta_rho_n is None:
+        cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
+    if cfg.delta_rho_q is None:
+        cfg.delta_rho_q = 9 * cfg.rho_q / (cfg.decay_q * cfg.generations)
+    return cfg
+
+
+def validate(cfg):
+    def positive(name, integer=False):
+        v = getattr(cfg, name)
+        if not (math.isfinite(v) and v > 0):
+            fail(f"--{name.replace('_', '-')} must be a positive {'integer' if integer else 'number'}, got {v}")
+    for name in ("pop", "horizon", "generations", "pretrain_generations", "changes", "workers"):
+        positive(name, integer=True)
+    for name in ("sigma", "lr", "pretrain_lr", "rho_n", "rho_q"):
+        positive(name)
+    if cfg.pop % 2:
+        fail(f"--pop must be even (antithetic pairs), got {cfg.pop}")
+    for name in ("decay_n", "decay_q"):
+        if not 0 < getattr(cfg, name) <= 1:
+            fail(f"--{name.replace('_', '-')} must be in (0, 1], got {getattr(cfg, name)}")
+    for name in ("delta_rho_n", "delta_rho_q"):
+        v = getattr(cfg, name)
+        if v is not None and not (math.isfinite(v) and v >= 0):
+            fail(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+    if cfg.log_every is not None and cfg.log_every < 1:
+        fail(f"--log-every must be a positive integer, got {cfg.log_every}")
+
+
+class Schedule:
+    """The temperature settings weights.make_weight_fn reads, with decay in generations."""
+
+    def __init__(self, cfg):
+        self.__dict__.update(dataclasses.asdict(cfg))
+        self.decay_n = cfg.decay_n * cfg.generations
+        self.decay_q = cfg.decay_q * cfg.generations
+
+
+# ---------------------------------------------------------------- files
+def write_json(path, obj):
+    """Atomically: a temporary file in the same directory, then rename."""
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as fh:
+        json.dump(obj, fh, indent=1)
+    os.replace(tmp, path)
+
+
+def finite_or_none(xs):
+    return [float(x) if math.isfinite(x) else None for x in xs]
+
+
+def pretrained(cfg, evaluator, task, log):
+    """theta*_1 and b(pi_theta*_1) by plain NES in M_1, cached by everything they depend on."""
+    key = dict(case=cfg.case, task=[float(x) for x in task], seed=cfg.seed, pop=cfg.pop,
+               sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.pretrain_generations,
+               lr=cfg.pretrain_lr, hidden=list(nes.HIDDEN), version=1)
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    cache = cfg.cache or os.path.join(cfg.out, "cache")
+    path = os.path.join(cache, f"pretrain-case{cfg.case}-{digest}.npz")
+    if os.path.exists(path):
+        with np.load(path) as z:
+            log(f"pre-trained theta* loaded from {path}")
+            return z["theta"], z["behaviour"], z["returns"].tolist()
+    env = evaluator.env
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng([cfg.seed, 3]))
+    theta, returns, b = nes.evolve(evaluator, theta, task, cfg.pretrain_generations,
+                                   cfg.pretrain_lr, cfg.sigma, cfg.pop, (cfg.seed, 0, 0),
+                                   progress=progress(cfg, "pre-train", cfg.pretrain_generations, log))
+    os.makedirs(cache, exist_ok=True)
+    tmp = f"{path}.tmp{os.getpid()}.npz"
+    np.savez(tmp, theta=theta, behaviour=b, returns=np.array(returns), key=json.dumps(key))
+    os.replace(tmp, path)
+    return theta, b, returns
+
+
+def progress(cfg, label, generations, log):
+    every = cfg.log_every or max(1, generations // 10)
+    start = time.perf_counter()
+
+    def report(g, r):
+        if (g + 1) % every == 0 or g + 1 == generations:
+            rate = (time.perf_counter() - start) / (g + 1)
+            log(f"case {cfg.case} | {label:<22} | gen {g + 1:>4}/{generations} | "
+                f"return {r:8.2f} | {rate:.3f} s/gen")
+    return report
+
+
+# ---------------------------------------------------------------- the experiment
+def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
+    """Adapt to M_{k+1} from theta*_k with `metric` (FS: from a random theta)."""
+    if metric == "fs":
+        env = evaluator.env
+        theta_prev = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                                    np.random.default_rng([cfg.seed, 2, k]))
+    label = f"{METRIC_NAMES[metric]} change {k}/{cfg.changes}"
+    return nes.evolve(evaluator, theta_prev, cfg.tasks[k], cfg.generations, cfg.lr, cfg.sigma,
+                      cfg.pop, (cfg.seed, 1, k),
+                      weight_fn=weights.make_weight_fn(metric, b_prev, Schedule(cfg)),
+                      progress=progress(cfg, label, cfg.generations, log))
+
+
+def plot_curves(path, cfg, curves):
+    """Return of the unperturbed theta per generation, one line per metric, changes in a row."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for metric, runs in curves.items():
+        y = np.concatenate(runs)
+        ax.plot(np.arange(1, len(y) + 1), y, label=METRIC_NAMES[metric], lw=1.2)
+    for k in range(1, cfg.changes):
+        ax.axvline(k * cfg.generations + 0.5, color="grey", ls=":", lw=0.8)
+    ax.set(xlabel="generation" + (" (environment changes at dotted lines)" if cfg.changes > 1 else ""),
+           ylabel="return of theta", title=f"Case {cfg.case}, seed {cfg.seed}")
+    ax.legend()
+    fig.tight_layout()
+    tmp = f"{path}.tmp{os.getpid()}.png"
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def run(cfg, log=print):
+    """The whole experiment for one configuration; returns {metric: [avg per change]}."""
+    env = envs_nav.make(int(cfg.case), cfg.horizon)
+    rng = np.random.default_rng([cfg.seed if cfg.env_seed is None else cfg.env_seed, 4])
+    cfg.tasks = [env.original_task(rng)] + [env.sample_task(rng) for _ in range(cfg.changes)]
+    metrics = weights.METRICS if cfg.metric == "all" else (cfg.metric,)
+    os.makedirs(cfg.out, exist_ok=True)
+    saved, curves, table = [], {}, {}
+    make_env = functools.partial(envs_nav.make, int(cfg.case), cfg.horizon)
+    with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
+        theta_star, b_star, _ = pretrained(cfg, evaluator, cfg.tasks[0], log)
+        for metric in metrics:
+            theta, b = theta_star, b_star
+            for k in range(1, cfg.changes + 1):
+                start = time.perf_counter()
+                theta, returns, b = adapt(cfg, evaluator, metric, theta, b, k, log)
+                seconds = time.perf_counter() - start
+                avg = float(np.mean(returns))
+                curves.setdefault(metric, []).append(np.array(returns))
+                table.setdefault(metric, []).append(avg)
+                path = os.path.join(cfg.out, f"case{cfg.case}_{metric}_change{k}_seed{cfg.seed}.json")
+                config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
+                write_json(path, dict(case=cfg.case, metric=metric, seed=cfg.seed, change=k,
+                                      config=config, tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()],
+                                      returns=finite_or_none(returns), average_return=avg,
+                                      final_return=finite_or_none(returns[-1:])[0],
+                                      seconds=seconds))
+                saved.append(path)
+    png = os.path.join(cfg.out, f"case{cfg.case}_{cfg.metric}_seed{cfg.seed}.png")
+    plot_curves(png, cfg, curves)
+    saved.append(png)
+    return table, saved
+
+
+def print_table(cfg, table):
+    """Average return over the adaptation generations, per metric and change (Table IV)."""
+    paper = PAPER_TABLE_IV.get(cfg.case, {})
+    head = " | ".join(f"change {k}" for k in range(1, cfg.changes + 1))
+    print(f"\nAverage return over {cfg.generations} adaptation generations, case {cfg.case}, seed {cfg.seed}")
+    print(f"{'method':<11} | {head} | mean     | paper")
+    for metric, avgs in table.items():
+        cells = " | ".join(f"{a:8.2f}" for a in avgs)
+        print(f"{METRIC_NAMES[metric]:<11} | {cells} | {np.mean(avgs):8.2f} | {paper.get(metric, float('nan')):6.2f}")
+
+
+def main(argv=None):
+    cfg = parse_config(argv)
+    log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
+    try:
+        table, saved = run(cfg, log)
+    except KeyboardInterrupt:
+        print("\ninterrupted: finished results are saved, the unfinished change is not",
+              file=sys.stderr)
+        return 130
+    except Exception as exc:              # a worker's error arrives here with its message
+        print(f"run.py: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    print_table(cfg, table)
+    print("\nsaved:", *saved, sep="\n  ")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
