@@ -16,6 +16,8 @@ centre, or the three puddle centres followed by the goal.  The behaviour of an e
 eq. (19), is the (H, 2) trace of positions before each step, start included, padded with
 the last position after early termination.
 """
+import math
+
 import gymnasium
 import numpy as np
 import pymunk
@@ -37,7 +39,6 @@ class NavEnv(gymnasium.Env):
         self.observation_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float64)
         self.action_space = gymnasium.spaces.Box(-BOUND, BOUND, (2,), np.float64)
         self.space = pymunk.Space()
-        self.goal = np.zeros(2)
         self.set_task(self.original_task(np.random.default_rng(0)))
         self.reset()
 
@@ -64,37 +65,39 @@ class NavEnv(gymnasium.Env):
         return self.task.copy()
 
     def _build(self, task):
-        """Place the goal and add the static shapes of this task to self.space."""
+        """Set self.goal (a tuple of two floats) and add the static shapes of this task to self.space."""
         raise NotImplementedError
 
     # ------------------------------------------------------------ dynamics
-    def blocked(self, p, q):
-        """True when the move p -> q leaves [-1, 1]^2 or its segment touches a shape."""
-        if not (abs(q[0]) <= 1.0 and abs(q[1]) <= 1.0):      # also True for NaN
+    def blocked(self, x0, y0, x1, y1):
+        """True when the move (x0, y0) -> (x1, y1) leaves [-1, 1]^2 or touches a shape."""
+        if not (abs(x1) <= 1.0 and abs(y1) <= 1.0):      # also True for NaN
             return True
         return bool(self.space.shapes) and self.space.segment_query_first(
-            (p[0], p[1]), (q[0], q[1]), 0.0, self._filter) is not None
+            (x0, y0), (x1, y1), 0.0, self._filter) is not None
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        self.pos = self.start.astype(float)
+        self.x, self.y = float(self.start[0]), float(self.start[1])
         self.t = 0
         self.trace = np.empty((self.horizon, 2))
-        return self.pos.copy(), {}
+        return np.array([self.x, self.y]), {}
 
     def step(self, action):
-        a = np.clip(action, -BOUND, BOUND)
-        self.trace[self.t] = self.pos
-        new = self.pos + a
-        if not self.blocked(self.pos, new):
-            self.pos = new
+        # Python floats, not arrays: this runs H times per rollout (NaN passes through).
+        ax = min(max(float(action[0]), -BOUND), BOUND)
+        ay = min(max(float(action[1]), -BOUND), BOUND)
+        self.trace[self.t] = self.x, self.y
+        if not self.blocked(self.x, self.y, self.x + ax, self.y + ay):
+            self.x, self.y = self.x + ax, self.y + ay
         self.t += 1
-        reward = -float(np.hypot(*(self.pos - self.goal))) - CTRL_COST * float(a @ a)
-        terminated = bool(np.all(np.abs(self.pos - self.goal) < GOAL_TOL))
+        dx, dy = self.x - self.goal[0], self.y - self.goal[1]
+        reward = -math.hypot(dx, dy) - CTRL_COST * (ax * ax + ay * ay)
+        terminated = abs(dx) < GOAL_TOL and abs(dy) < GOAL_TOL
         truncated = self.t >= self.horizon and not terminated
         if terminated or truncated:
-            self.trace[self.t:] = self.pos
-        return self.pos.copy(), reward, terminated, truncated, {}
+            self.trace[self.t:] = self.x, self.y
+        return np.array([self.x, self.y]), reward, terminated, truncated, {}
 
     def behaviour(self):
         """Eq. (19): the (H, 2) positions before each step of the last episode, padded."""
@@ -108,14 +111,14 @@ class GoalNav(NavEnv):
         return rng.uniform(-0.5, 0.5, size=2)
 
     def _build(self, task):
-        self.goal = task.copy()
+        self.goal = float(task[0]), float(task[1])
 
 
 class ObstacleNav(NavEnv):
     """Case II: a 0.6 x 0.6 square obstacle moves (the transition function changes)."""
 
     start = np.array([0.0, -0.5])
-    goal_pos = np.array([0.0, 0.5])
+    goal_pos = (0.0, 0.5)
     half = 0.3
 
     def original_task(self, rng):
@@ -127,7 +130,7 @@ class ObstacleNav(NavEnv):
         return rng.uniform(-0.1, 0.1, size=2)
 
     def _build(self, task):
-        self.goal = self.goal_pos.copy()
+        self.goal = self.goal_pos
         cx, cy, h = task[0], task[1], self.half
         corners = [(cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)]
         self.space.add(pymunk.Poly(self.space.static_body, corners))
@@ -150,7 +153,7 @@ class PuddleNav(NavEnv):
                 return task
 
     def _build(self, task):
-        self.goal = task[6:].copy()
+        self.goal = float(task[6]), float(task[7])
         for c, r in zip(task[:6].reshape(3, 2), self.radii):
             self.space.add(pymunk.Circle(self.space.static_body, r, (c[0], c[1])))
 

@@ -30,18 +30,22 @@ def quality(f):
 
 
 # ---------------------------------------------------------------- eqs. (15), (17), (18)
+def _log_weights(score, rho):
+    """(score - max score) / rho, clamped to [-1e300, 0] so that it is always finite."""
+    score = np.asarray(score, dtype=float)
+    if rho == np.inf:
+        return np.zeros(len(score))
+    with np.errstate(over="ignore", under="ignore"):
+        return np.maximum((score - score.max()) / rho, -1e300)
+
+
 def softmax_weights(score, rho):
     """w_i = m * exp(score_i / rho) / sum_j exp(score_j / rho), the form of eqs. (15)-(18).
 
     score (m,) finite numbers, rho > 0 (rho = inf gives w = 1).  Computed with the
     maximum subtracted, so w is finite and sums to m for any finite scores and rho > 0."""
-    score = np.asarray(score, dtype=float)
-    m = len(score)
-    if rho == np.inf:
-        return np.ones(m)
-    with np.errstate(over="ignore", under="ignore"):
-        z = np.exp((score - score.max()) / rho)      # in [0, 1], the best is exactly 1
-    return m * z / z.sum()
+    z = np.exp(_log_weights(score, rho))       # in [0, 1], the best is exactly 1
+    return len(z) * z / z.sum()
 
 
 def novelty_weights(N, rho):
@@ -58,14 +62,20 @@ def mixing_weights(N, Qu, rho):
     """Eq. (18), as printed: w = m * softmax(N * Qu / rho).
 
     With negative returns (all of navigation) this favours *less* novel instances."""
-    return softmax_weights(np.asarray(N) * np.asarray(Qu), rho)
+    with np.errstate(over="ignore"):
+        score = np.asarray(N, float) * np.asarray(Qu, float)
+    big = np.finfo(float).max
+    return softmax_weights(np.clip(score, -big, big), rho)
 
 
 def product_mixing_weights(N, Qu, rho_n, rho_q):
     """The authors' mixing: the product of eqs. (15) and (17), renormalised to sum m,
-    i.e. w = m * softmax(N / rho_n + Qu / rho_q)."""
-    w = novelty_weights(N, rho_n) * quality_weights(Qu, rho_q)
-    return len(w) * w / w.sum()
+    i.e. w = m * softmax(N / rho_n + Qu / rho_q).
+
+    Computed in log space, each log-weight shifted by its maximum and kept above -1e300,
+    so that two weight vectors which underflow in different places still give finite
+    weights summing to m."""
+    return softmax_weights(_log_weights(N, rho_n) + _log_weights(Qu, rho_q), 1.0)
 
 
 # ---------------------------------------------------------------- the temperature

@@ -1,0 +1,133 @@
+"""nes.py: the policy, eqs. (8) and (13), the rank utility, seeds and the worker pool."""
+import multiprocessing
+
+import numpy as np
+import pytest
+
+import envs_nav
+import nes
+
+
+def test_navigation_policy_has_17154_parameters():
+    assert nes.num_params(2, 2) == 17154
+    theta = nes.init_theta(2, 2, np.random.default_rng(0))
+    assert theta.shape == (17154,)
+    layers = nes.unflatten(theta, 2, 2)
+    assert [W.shape for W, _ in layers] == [(2, 128), (128, 128), (128, 2)]
+    assert np.shares_memory(layers[1][0], theta)               # views, no copy
+
+
+def test_mlp_against_a_direct_computation():
+    rng = np.random.default_rng(1)
+    theta = rng.standard_normal(nes.num_params(3, 2, (4, 5)))
+    obs = rng.standard_normal(3)
+    k = 0
+
+    def take(n):
+        nonlocal k
+        k += n
+        return theta[k - n:k]
+    W1, b1 = take(12).reshape(3, 4), take(4)
+    W2, b2 = take(20).reshape(4, 5), take(5)
+    W3, b3 = take(10).reshape(5, 2), take(2)
+    h1 = [max(0.0, sum(obs[i] * W1[i, j] for i in range(3)) + b1[j]) for j in range(4)]
+    h2 = [max(0.0, sum(h1[i] * W2[i, j] for i in range(4)) + b2[j]) for j in range(5)]
+    a = [np.tanh(sum(h2[i] * W3[i, j] for i in range(5)) + b3[j]) * 0.1 for j in range(2)]
+    np.testing.assert_allclose(nes.mlp(nes.unflatten(theta, 3, 2, (4, 5)), obs, 0.1), a, rtol=1e-12)
+
+
+def test_rank_utility_hand_computed():
+    # m = 4: log2(3) - log2(k) for k = 1, 2 (k >= 3 gives <= 0), normalised, plus 1/4
+    raw = np.array([np.log2(3), np.log2(3) - 1, 0, 0])
+    expected_by_rank = raw / raw.sum() + 0.25
+    u = nes.rank_utility([-5.0, -1.0, -9.0, -3.0])               # ranks 3, 1, 4, 2
+    np.testing.assert_allclose(u, expected_by_rank[[2, 0, 3, 1]])
+    assert u.sum() == pytest.approx(2.0) and np.all(u > 0)
+
+
+def test_rank_utility_puts_nan_and_inf_last():
+    u = nes.rank_utility([np.nan, -1.0, -np.inf, -2.0, np.inf, -3.0])
+    assert np.all(np.isfinite(u))
+    assert u[1] > u[3] > u[5] >= u[0] and u[5] >= u[2] and u[5] >= u[4]
+    assert u[0] == u[2] == u[4] == u.min()
+
+
+def test_perturbation_is_a_function_of_its_seed_only():
+    a = nes.perturbation((7, 1, 0, 3, 2), 50)
+    b = nes.perturbation((7, 1, 0, 3, 2), 50)
+    c = nes.perturbation((7, 1, 0, 3, 3), 50)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_weighted_estimator_hand_computed():
+    eps = np.array([[1.0, 0.0], [0.0, 2.0], [1.0, 1.0]])
+    f, w, sigma = np.array([1.0, 2.0, 3.0]), np.array([0.5, 1.0, 1.5]), 0.5
+    # 1/(m sigma) sum w_i f_i eps_i = 1/1.5 * ([0.5, 0] + [0, 4] + [4.5, 4.5])
+    np.testing.assert_allclose(nes.weighted_gradient(eps, f, w, sigma), np.array([5.0, 8.5]) / 1.5)
+    np.testing.assert_allclose(nes.weighted_gradient(eps, f, np.ones(3), sigma),
+                               f @ eps / (3 * sigma))                   # eq. (8)
+
+
+def test_estimator_matches_the_analytic_gradient_of_a_quadratic():
+    """Eq. (8) with raw fitness f(z) = -||z - c||^2 has expectation -2 (theta - c)."""
+    rng = np.random.default_rng(0)
+    d, m, sigma = 5, 40000, 0.1
+    theta, c = rng.standard_normal(d), rng.standard_normal(d)
+    eps = nes.antithetic(rng.standard_normal((m // 2, d)))
+    f = -(((theta + sigma * eps) - c) ** 2).sum(axis=1)
+    grad = nes.weighted_gradient(eps, f, np.ones(m), sigma)
+    exact = -2 * (theta - c)
+    assert np.linalg.norm(grad - exact) < 0.05 * np.linalg.norm(exact)
+
+
+def test_antithetic_pairs():
+    half = np.arange(6.0).reshape(3, 2)
+    full = nes.antithetic(half)
+    np.testing.assert_array_equal(full[0::2], half)
+    np.testing.assert_array_equal(full[1::2], -half)
+
+
+def _evolve(workers, start_method=None, generations=3):
+    make_env = envs_nav.GoalNav                       # case 1, picklable
+    with nes.Evaluator(make_env, workers, start_method) as ev:
+        theta = nes.init_theta(2, 2, np.random.default_rng(0))
+        return nes.evolve(ev, theta, np.array([0.3, -0.2]), generations, 1e-2, 0.05, 8, (5, 0, 0))
+
+
+def test_results_do_not_depend_on_worker_count_or_start_method():
+    theta1, r1, b1 = _evolve(1)
+    for workers, method in [(2, None), (3, "spawn"), (2, "forkserver")]:
+        theta2, r2, b2 = _evolve(workers, method)
+        np.testing.assert_array_equal(theta1, theta2)
+        assert r1 == r2
+        np.testing.assert_array_equal(b1, b2)
+    assert multiprocessing.active_children() == []            # no process left behind
+
+
+def test_a_worker_that_raises_stops_the_run_with_its_message():
+    with pytest.raises(ValueError, match="task must have 2 numbers"):
+        with nes.Evaluator(envs_nav.GoalNav, 2) as ev:
+            ev.evaluate(np.zeros(nes.num_params(2, 2)), np.zeros(3), [(0, 0)], 0.05)
+    assert multiprocessing.active_children() == []
+
+
+class NaNEnv(envs_nav.GoalNav):
+    """Case I, but every policy whose first action is positive in x gets a NaN return."""
+
+    def step(self, action):
+        obs, r, term, trunc, info = super().step(action)
+        return obs, (np.nan if action[0] > 0 and self.t == 1 else r), term, trunc, info
+
+
+def test_nan_returns_are_ranked_worst_and_theta_stays_finite():
+    with nes.Evaluator(NaNEnv, 1) as ev:
+        theta = nes.init_theta(2, 2, np.random.default_rng(0))
+        with pytest.warns(RuntimeWarning, match="non-finite"):
+            theta, returns, _ = nes.evolve(ev, theta, np.array([0.3, 0.3]), 3, 1e-2, 0.05, 8, (1, 0, 0))
+    assert np.all(np.isfinite(theta))
+
+
+def test_evolve_rejects_odd_population():
+    with nes.Evaluator(envs_nav.GoalNav, 1) as ev, pytest.raises(ValueError, match="even"):
+        nes.evolve(ev, np.zeros(nes.num_params(2, 2)), np.zeros(2), 1, 1e-2, 0.05, 7, (0,))

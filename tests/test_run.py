@@ -1,0 +1,93 @@
+"""run.py: the real command line with tiny budgets, bad input, determinism, caching, Ctrl-C."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def cli(*args, timeout=120):
+    return subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def load(out, case, metric, change=1, seed=0):
+    with open(os.path.join(out, f"case{case}_{metric}_change{change}_seed{seed}.json")) as fh:
+        return json.load(fh)
+
+
+@pytest.mark.parametrize("args", [
+    ["--case", "4"], ["--metric", "xyz"], ["--pop", "7"], ["--pop", "0"], ["--pop", "-2"],
+    ["--sigma", "0"], ["--sigma", "-0.1"], ["--sigma", "nan"], ["--rho-n", "0"],
+    ["--rho-q", "-1"], ["--lr", "0"], ["--generations", "0"], ["--workers", "0"],
+    ["--horizon", "0"], ["--changes", "0"], ["--decay-n", "1.5"], ["--delta-rho-q", "-1"],
+    ["--sigma", "abc"], ["--no-such-flag"],
+])
+def test_bad_input_one_line_and_exit_2(args, tmp_path):
+    p = cli(*args, "--out", str(tmp_path), timeout=30)
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and p.stderr.startswith("run.py: error:"), p.stderr
+    assert p.stdout == "" and not os.listdir(tmp_path)               # no work was done
+
+
+TINY = ["--pretrain-generations", "40", "--generations", "30", "--pop", "8"]
+
+
+def test_command_line_adapts_and_saves_results(tmp_path):
+    out = str(tmp_path)
+    p = cli("--case", "1", "--metric", "qu", "--lr", "1e-2", "--workers", "2", *TINY, "--out", out)
+    assert p.returncode == 0, p.stderr
+    r = load(out, 1, "qu")
+    for key in ("case", "metric", "seed", "config", "tasks", "returns", "average_return"):
+        assert key in r
+    assert r["case"] == "1" and r["metric"] == "qu" and len(r["returns"]) == 30
+    assert r["config"]["sigma"] == 0.05 and len(r["tasks"]) == 2
+    assert r["average_return"] == pytest.approx(sum(r["returns"]) / 30)
+    first, last5 = r["returns"][0], sum(r["returns"][-5:]) / 5
+    assert last5 > first + 10, (first, last5)                    # it learned the new goal
+    assert os.path.getsize(os.path.join(out, "case1_qu_seed0.png")) > 1000
+    assert "Average return" in p.stdout and "pre-train" in p.stdout
+
+
+def test_same_seed_same_returns_any_worker_count_and_cache_reuse(tmp_path):
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    args = ["--case", "2", "--metric", "mix", *TINY, "--generations", "5", "--quiet"]
+    assert cli(*args, "--workers", "1", "--out", a).returncode == 0
+    assert cli(*args, "--workers", "2", "--out", b).returncode == 0
+    assert load(a, 2, "mix")["returns"] == load(b, 2, "mix")["returns"]
+    p = cli(*args[:-1], "--metric", "n", "--workers", "2", "--out", b)   # second metric
+    assert "pre-trained theta* loaded" in p.stdout and " pre-train " not in p.stdout
+    p = cli(*args, "--workers", "1", "--seed", "1", "--out", a)
+    assert load(a, 2, "mix", seed=1)["returns"] != load(a, 2, "mix")["returns"]
+
+
+def test_all_metrics_and_a_chain_of_changes(tmp_path):
+    out = str(tmp_path)
+    p = cli("--case", "3", "--metric", "all", "--changes", "2", "--pretrain-generations", "3",
+            "--generations", "3", "--pop", "4", "--quiet", "--out", out)
+    assert p.returncode == 0, p.stderr
+    for metric in ("fs", "ca", "n", "qu", "mix"):
+        assert metric in p.stdout or metric.upper() in p.stdout
+        first, second = load(out, 3, metric, 1), load(out, 3, metric, 2)
+        assert first["tasks"][1] == second["tasks"][0]                # M_2 is shared
+        assert len(second["tasks"][1]) == 8
+    assert "IW-IES-Mix" in p.stdout
+
+
+def test_ctrl_c_stops_cleanly_leaving_no_worker(tmp_path):
+    out = str(tmp_path)
+    proc = subprocess.Popen([sys.executable, "run.py", "--case", "1", "--pretrain-generations",
+                             "100000", "--workers", "2", "--log-every", "1", "--out", out],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.readline()                                   # the first generation has run
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    time.sleep(0.5)
+    left = subprocess.run(["pgrep", "-f", out], capture_output=True, text=True).stdout
+    assert left == ""
