@@ -74,12 +74,41 @@ def rollout(env, theta, hidden=HIDDEN):
 
 
 # ---------------------------------------------------------------- the estimator
+NOISE_SIZE = 2 ** 23          # float32 numbers: 32 MB, built once per process
+_noise = None
+
+
+def noise_table():
+    """The shared noise table of Salimans et al. (2017): NOISE_SIZE draws from N(0, 1),
+    the same in every process because it comes from one fixed seed."""
+    global _noise
+    if _noise is None:
+        _noise = np.random.default_rng(2022).standard_normal(NOISE_SIZE, dtype=np.float32)
+        _noise.flags.writeable = False
+    return _noise
+
+
+def _hash(key):
+    """A 64-bit mix (splitmix64) of a tuple of non-negative ints."""
+    h = 0x9E3779B97F4A7C15
+    for k in key:
+        h = (h ^ int(k)) * 0xBF58476D1CE4E5B9 & 0xFFFFFFFFFFFFFFFF
+        h ^= h >> 31
+    return h
+
+
 def perturbation(key, d):
     """Algorithm 1: eps ~ N(0, I_d), rebuilt on any process from its integer seed `key`.
 
-    `key` is a tuple of non-negative ints (run seed, stream, change, generation, pair);
-    the same key gives the same eps on every worker, whatever the worker count."""
-    return np.random.default_rng(key).standard_normal(d)
+    `key` is a tuple of non-negative ints (run seed, stream, change, generation, pair).
+    eps is the slice of the shared noise table at an offset hashed from the key (a
+    read-only float32 view): the same key gives the same eps on every worker, whatever
+    the worker count, and drawing it costs no random numbers."""
+    table = noise_table()
+    if d > table.size:
+        raise ValueError(f"d = {d} exceeds the noise table ({table.size})")
+    offset = _hash(key) % (table.size - d + 1)
+    return table[offset:offset + d]
 
 
 def rank_utility(f):

@@ -168,7 +168,7 @@ def pretrained(cfg, evaluator, task, log):
     """theta*_1 and b(pi_theta*_1) by plain NES in M_1, cached by everything they depend on."""
     key = dict(case=cfg.case, task=[float(x) for x in task], seed=cfg.seed, pop=cfg.pop,
                sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.pretrain_generations,
-               lr=cfg.pretrain_lr, hidden=list(nes.HIDDEN), version=1)
+               lr=cfg.pretrain_lr, hidden=list(nes.HIDDEN), version=2)
     digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     cache = cfg.cache or os.path.join(cfg.out, "cache")
     path = os.path.join(cache, f"pretrain-case{cfg.case}-{digest}.npz")

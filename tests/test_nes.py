@@ -60,6 +60,14 @@ def test_perturbation_is_a_function_of_its_seed_only():
     assert not np.allclose(a, c)
 
 
+def test_perturbations_look_like_independent_standard_normals():
+    eps = np.array([nes.perturbation((3, 1, 0, g, k), 17154) for g in range(10) for k in range(8)],
+                   dtype=float)                                             # (80, d)
+    assert abs(eps.mean()) < 0.01 and abs(eps.std() - 1) < 0.01
+    corr = np.corrcoef(eps)[np.triu_indices(80, 1)]
+    assert np.abs(corr).max() < 6 / np.sqrt(17154)                          # ~ independent
+
+
 def test_weighted_estimator_hand_computed():
     eps = np.array([[1.0, 0.0], [0.0, 2.0], [1.0, 1.0]])
     f, w, sigma = np.array([1.0, 2.0, 3.0]), np.array([0.5, 1.0, 1.5]), 0.5

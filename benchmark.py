@@ -1,0 +1,116 @@
+"""Speed of one ES generation at the paper's settings, measured in one run (not a test).
+
+    python benchmark.py                 # Cases I and II, --workers 1 and 2
+    python benchmark.py --generations 50 --cases 1
+
+Prints, per case and worker count, seconds per generation of nes.evolve with IW-IES-Mix
+weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the speed-up against
+the authors' code (measured on this kind of machine at Case I's settings: 0.60 s per
+generation with 1 worker, 0.40 s with 2), and the share of a generation spent outside
+the rollouts: rebuilding noise, weights, the update and the transfer to and from workers.
+The rollout time is measured by running the same 17 rollouts in this process; with W
+workers the rollouts' share of a generation is the slowest worker's share of them.
+"""
+import argparse
+import functools
+import time
+
+import numpy as np
+
+import envs_nav
+import nes
+import weights
+
+AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40}           # their Case I numbers (NOTES.md, issue 2)
+
+
+class Mix:                                      # the temperature settings of Case II
+    rho_n, rho_q, schedule, mixing = 0.01, 20.0, "authors", "product"
+    decay_n, decay_q, delta_rho_n, delta_rho_q = 1e9, 1e9, 0.0, 0.0
+
+
+def population(case, seed=0, pop=16, sigma=0.05):
+    env = envs_nav.make(case)
+    rng = np.random.default_rng(seed)
+    task = env.sample_task(rng)
+    theta = nes.init_theta(2, 2, rng)
+    keys = [(seed, 9, 0, 0, k) for k in range(pop // 2)]
+    return env, task, theta, keys
+
+
+def time_rollouts(env, task, theta, keys, sigma=0.05, repeats=5):
+    """Seconds for the 1 + m rollouts of a generation, without noise or transfer."""
+    env.set_task(task)
+    thetas = [theta] + [theta + s * sigma * nes.perturbation(k, theta.size)
+                        for k in keys for s in (1, -1)]
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for th in thetas:
+            nes.rollout(env, th)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def time_outside_parts(env, task, theta, keys, sigma=0.05, repeats=20):
+    """Seconds of the non-rollout parts done in the parent: noise, weights, update."""
+    m = 2 * len(keys)
+    f = np.random.default_rng(0).normal(-50, 10, m)
+    b = np.random.default_rng(1).uniform(-1, 1, (m, env.horizon, 2))
+    b_star = b[0]
+    weight_fn = weights.make_weight_fn("mix", b_star, Mix)
+    parts = {"noise": 0.0, "weights": 0.0, "update": 0.0}
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        eps = nes.antithetic(np.array([nes.perturbation(k, theta.size) for k in keys]))
+        t1 = time.perf_counter()
+        w = weight_fn(0, f, b)
+        u = nes.rank_utility(f)
+        t2 = time.perf_counter()
+        nes.gradient_step(theta, nes.weighted_gradient(eps, u, w, sigma), 1e-3)
+        t3 = time.perf_counter()
+        parts["noise"] += (t1 - t0) / repeats
+        parts["weights"] += (t2 - t1) / repeats
+        parts["update"] += (t3 - t2) / repeats
+    return parts
+
+
+def time_generation(case, workers, generations):
+    env, task, theta, keys = population(case)
+    b_star = np.zeros((env.horizon, 2))
+    weight_fn = weights.make_weight_fn("mix", b_star, Mix)
+    with nes.Evaluator(functools.partial(envs_nav.make, case), workers) as ev:
+        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)   # warm up
+        start = time.perf_counter()
+        nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)
+        # evolve runs one extra evaluation of theta at the end: 1/17 of a generation
+        return (time.perf_counter() - start) / (generations + 1 / 17)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--generations", type=int, default=100)
+    parser.add_argument("--cases", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    args = parser.parse_args()
+    print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'vs authors':>10} {'outside rollouts':>16}"
+          f"   (parent: noise, weights, update, ms)")
+    for case in args.cases:
+        env, task, theta, keys = population(case)
+        rollouts = time_rollouts(env, task, theta, keys)
+        parts = time_outside_parts(env, task, theta, keys)
+        jobs = [1] + [2] * len(keys)              # rollouts per job: theta, then the pairs
+        for w in args.workers:
+            per_gen = time_generation(case, w, args.generations)
+            slowest = max(sum(jobs[c::w]) for c in range(w)) / sum(jobs)
+            outside = 1 - rollouts * slowest / per_gen
+            ref = AUTHORS_S_PER_GEN.get(w)
+            speedup = f"{ref / per_gen:9.1f}x" if ref else f"{'-':>10}"
+            ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())
+            print(f"{case:>4} {w:>7} {per_gen:8.4f} {speedup} {outside:15.1%}   ({ms})")
+    print("\nvs authors: their Case I s/gen at the same worker count divided by ours.")
+
+
+if __name__ == "__main__":
+    main()
