@@ -225,12 +225,14 @@ class Evaluator:
 
 # ---------------------------------------------------------------- Algorithm 2
 def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
-           weight_fn=None, progress=None):
+           weight_fn=None, progress=None, fitness="utility"):
     """Run `generations` generations of (instance-weighted) NES from theta on `task`.
 
     weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1 (plain NES, eq. (8)).
     seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)).
     progress(g, r_theta) is called after each generation.
+    fitness: 'utility' (rank_utility of the returns, the authors' code) or 'return' (the
+    raw returns, eqs. (8) and (13) as printed; a non-finite return counts as the worst).
     Returns theta, the per-generation return of the unperturbed theta (before its update),
     and the behaviour of the final theta."""
     if pop % 2 or pop <= 0:
@@ -243,7 +245,10 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
         if bad.any():
             warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
                           "return; ranked worst", RuntimeWarning, stacklevel=2)
-        u = rank_utility(f)
+        if fitness == "utility":
+            u = rank_utility(f)
+        else:
+            u = np.where(bad, f[~bad].min() if (~bad).any() else 0.0, f)
         w = np.ones(pop) if weight_fn is None else weight_fn(g, f, b)
         eps = antithetic(np.array([perturbation(key, theta.size) for key in keys]))
         theta = gradient_step(theta, weighted_gradient(eps, u, w, sigma), lr)

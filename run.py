@@ -67,10 +67,15 @@ class Config:
     lr: Optional[float] = per_case("adaptation learning rate alpha")
     pretrain_generations: Optional[int] = per_case("pre-training generations in M_1")
     pretrain_lr: Optional[float] = per_case("pre-training learning rate")
+    fitness: str = arg("utility", "f in eq. (13): utility (rank utility, authors' code) or "
+                       "return (raw returns, as printed)", choices=["utility", "return"])
     schedule: str = arg("authors", "temperature schedule: authors (1/rho falls linearly to 0)"
                         " or paper (rho += delta_rho)", choices=["authors", "paper"])
     mixing: str = arg("product", "IW-IES-Mix rule: product (authors: softmax(N/rho_n + Qu/rho_q))"
                       " or literal (eq. (18): softmax(N*Qu/rho_q))", choices=["product", "literal"])
+    distance: str = arg("mean", "behaviour distance for novelty: mean (eq. (20), mean Euclidean "
+                        "distance per step) or l2 (eq. (14), L2 norm of the whole trace)",
+                        choices=sorted(weights.DISTANCES))
     rho_n: Optional[float] = per_case("initial novelty temperature rho_N")
     rho_q: Optional[float] = per_case("initial quality temperature rho_Qu")
     decay_n: Optional[float] = per_case("authors' schedule: fraction of generations over which 1/rho_N falls to 0")
@@ -169,6 +174,8 @@ def pretrained(cfg, evaluator, task, log):
     key = dict(case=cfg.case, task=[float(x) for x in task], seed=cfg.seed, pop=cfg.pop,
                sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.pretrain_generations,
                lr=cfg.pretrain_lr, hidden=list(nes.HIDDEN), version=2)
+    if cfg.fitness != "utility":
+        key["fitness"] = cfg.fitness
     digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     cache = cfg.cache or os.path.join(cfg.out, "cache")
     path = os.path.join(cache, f"pretrain-case{cfg.case}-{digest}.npz")
@@ -181,7 +188,8 @@ def pretrained(cfg, evaluator, task, log):
                            np.random.default_rng([cfg.seed, 3]))
     theta, returns, b = nes.evolve(evaluator, theta, task, cfg.pretrain_generations,
                                    cfg.pretrain_lr, cfg.sigma, cfg.pop, (cfg.seed, 0, 0),
-                                   progress=progress(cfg, "pre-train", cfg.pretrain_generations, log))
+                                   progress=progress(cfg, "pre-train", cfg.pretrain_generations, log),
+                                   fitness=cfg.fitness)
     os.makedirs(cache, exist_ok=True)
     tmp = f"{path}.tmp{os.getpid()}.npz"
     np.savez(tmp, theta=theta, behaviour=b, returns=np.array(returns), key=json.dumps(key))
@@ -212,7 +220,7 @@ def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
     return nes.evolve(evaluator, theta_prev, cfg.tasks[k], cfg.generations, cfg.lr, cfg.sigma,
                       cfg.pop, (cfg.seed, 1, k),
                       weight_fn=weights.make_weight_fn(metric, b_prev, Schedule(cfg)),
-                      progress=progress(cfg, label, cfg.generations, log))
+                      progress=progress(cfg, label, cfg.generations, log), fitness=cfg.fitness)
 
 
 def plot_curves(path, cfg, curves):

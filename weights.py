@@ -17,6 +17,17 @@ def nav_distance(b, b_star):
     return np.sqrt(((np.asarray(b) - b_star) ** 2).sum(axis=-1)).mean(axis=-1)
 
 
+def trace_l2_distance(b, b_star):
+    """Eq. (14) read literally: ||b - b_star||_2 of the whole concatenated trace.
+
+    b (..., H, k), b_star (H, k) -> (...,); about sqrt(H) times larger than eq. (20)."""
+    diff = np.asarray(b) - b_star
+    return np.sqrt((diff.reshape(*diff.shape[:-2], -1) ** 2).sum(axis=-1))
+
+
+DISTANCES = {"mean": nav_distance, "l2": trace_l2_distance}
+
+
 def novelty(b, b_star, distance=nav_distance):
     """Eq. (14): N(pi_z) = dist(b(pi_z), b(pi_theta*_{t-1})) for each instance, (m,)."""
     return distance(b, b_star)
@@ -104,13 +115,15 @@ def temperature(g, rho0, schedule, decay_generations, delta_rho):
 METRICS = ("fs", "ca", "n", "qu", "mix")
 
 
-def make_weight_fn(metric, b_star, cfg, distance=nav_distance):
+def make_weight_fn(metric, b_star, cfg):
     """The weight_fn(g, f, b) of nes.evolve for `metric`, or None for FS / CA (w = 1).
 
     cfg supplies rho_n, rho_q (initial temperatures), schedule, mixing ('product' or
-    'literal'), decay_n, decay_q (generations) and delta_rho_n, delta_rho_q."""
+    'literal'), decay_n, decay_q (generations), delta_rho_n, delta_rho_q, and distance
+    (a key of DISTANCES)."""
     if metric in ("fs", "ca"):
         return None
+    distance = DISTANCES[getattr(cfg, "distance", "mean")]
 
     def rho_n(g):
         return temperature(g, cfg.rho_n, cfg.schedule, cfg.decay_n, cfg.delta_rho_n)

@@ -91,3 +91,16 @@ def test_weight_fn_per_metric():
     np.testing.assert_allclose(W.make_weight_fn("n", b_star, Cfg)(10, f, b), np.ones(4))
     wm = W.make_weight_fn("mix", b_star, Cfg)(0, f, b)
     np.testing.assert_allclose(wm, W.product_mixing_weights(W.novelty(b, b_star), f, 0.1, 2.0))
+
+
+def test_trace_l2_distance_is_eq_14_read_literally():
+    b_star = np.zeros((4, 2))
+    b = np.array([[[3.0, 4.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]])
+    np.testing.assert_allclose(W.trace_l2_distance(b, b_star), [5.0])     # sqrt(9 + 16)
+    np.testing.assert_allclose(W.nav_distance(b, b_star), [5.0 / 4])      # eq. (20): mean
+    Cfg.distance = "l2"
+    try:
+        w = W.make_weight_fn("n", b_star, Cfg)(0, np.zeros(2), np.stack([b[0], b_star]))
+    finally:
+        del Cfg.distance
+    np.testing.assert_allclose(w, W.novelty_weights([5.0, 0.0], Cfg.rho_n))
