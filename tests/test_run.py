@@ -40,16 +40,17 @@ TINY = ["--pretrain-generations", "40", "--generations", "30", "--pop", "8"]
 
 def test_command_line_adapts_and_saves_results(tmp_path):
     out = str(tmp_path)
-    p = cli("--case", "1", "--metric", "qu", "--lr", "1e-2", "--workers", "2", *TINY, "--out", out)
+    p = cli("--case", "1", "--metric", "qu", "--lr", "1e-2", "--workers", "2",
+            "--pretrain-generations", "50", "--generations", "40", "--out", out)
     assert p.returncode == 0, p.stderr
     r = load(out, 1, "qu")
     for key in ("case", "metric", "seed", "config", "tasks", "returns", "average_return"):
         assert key in r
-    assert r["case"] == "1" and r["metric"] == "qu" and len(r["returns"]) == 30
+    assert r["case"] == "1" and r["metric"] == "qu" and len(r["returns"]) == 40
     assert r["config"]["sigma"] == 0.05 and len(r["tasks"]) == 2
-    assert r["average_return"] == pytest.approx(sum(r["returns"]) / 30)
-    first, last5 = r["returns"][0], sum(r["returns"][-5:]) / 5
-    assert last5 > first + 10, (first, last5)                    # it learned the new goal
+    assert r["average_return"] == pytest.approx(sum(r["returns"]) / 40)
+    first5, last5 = sum(r["returns"][:5]) / 5, sum(r["returns"][-5:]) / 5
+    assert last5 > first5 + 10 and last5 > -15, (first5, last5)    # it reached the new goal
     assert os.path.getsize(os.path.join(out, "case1_qu_seed0.png")) > 1000
     assert "Average return" in p.stdout and "pre-train" in p.stdout
 
