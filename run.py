@@ -211,16 +211,30 @@ def progress(cfg, label, generations, log):
 
 # ---------------------------------------------------------------- the experiment
 def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
-    """Adapt to M_{k+1} from theta*_k with `metric` (FS: from a random theta)."""
+    """Adapt to M_{k+1} from theta*_k with `metric` (FS: from a random theta).
+
+    Returns theta, the per-generation returns, the final behaviour, and per-generation
+    population statistics (best instance return, novelty range, largest weight)."""
     if metric == "fs":
         env = evaluator.env
         theta_prev = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
                                     np.random.default_rng([cfg.seed, 2, k]))
     label = f"{METRIC_NAMES[metric]} change {k}/{cfg.changes}"
-    return nes.evolve(evaluator, theta_prev, cfg.tasks[k], cfg.generations, cfg.lr, cfg.sigma,
-                      cfg.pop, (cfg.seed, 1, k),
-                      weight_fn=weights.make_weight_fn(metric, b_prev, Schedule(cfg)),
-                      progress=progress(cfg, label, cfg.generations, log), fitness=cfg.fitness)
+    weight_fn = weights.make_weight_fn(metric, b_prev, Schedule(cfg))
+    stats = dict(best_return=[], novelty_min=[], novelty_max=[], max_weight=[])
+
+    def recorded(g, f, b):
+        w = np.ones(len(f)) if weight_fn is None else weight_fn(g, f, b)
+        N = weights.novelty(b, b_prev, weights.DISTANCES[cfg.distance])
+        for name, x in zip(stats, (weights.quality(f).max(), N.min(), N.max(), w.max())):
+            stats[name].append(float(x))
+        return w
+
+    theta, returns, b = nes.evolve(evaluator, theta_prev, cfg.tasks[k], cfg.generations, cfg.lr,
+                                   cfg.sigma, cfg.pop, (cfg.seed, 1, k), weight_fn=recorded,
+                                   progress=progress(cfg, label, cfg.generations, log),
+                                   fitness=cfg.fitness)
+    return theta, returns, b, stats
 
 
 def plot_curves(path, cfg, curves):
@@ -259,7 +273,7 @@ def run(cfg, log=print):
             theta, b = theta_star, b_star
             for k in range(1, cfg.changes + 1):
                 start = time.perf_counter()
-                theta, returns, b = adapt(cfg, evaluator, metric, theta, b, k, log)
+                theta, returns, b, stats = adapt(cfg, evaluator, metric, theta, b, k, log)
                 seconds = time.perf_counter() - start
                 avg = float(np.mean(returns))
                 curves.setdefault(metric, []).append(np.array(returns))
@@ -270,7 +284,7 @@ def run(cfg, log=print):
                                       config=config, tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()],
                                       returns=finite_or_none(returns), average_return=avg,
                                       final_return=finite_or_none(returns[-1:])[0],
-                                      seconds=seconds))
+                                      seconds=seconds, population=stats))
                 saved.append(path)
     png = os.path.join(cfg.out, f"case{cfg.case}_{cfg.metric}_seed{cfg.seed}.png")
     plot_curves(png, cfg, curves)
