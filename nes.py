@@ -191,6 +191,7 @@ class Evaluator:
         self.env = make_env()
         self.pool = None
         if workers > 1:
+            noise_table()        # built before the workers start, so 'fork' shares it
             ctx = multiprocessing.get_context(start_method)
             self.pool = ctx.Pool(workers, initializer=_init_worker, initargs=(make_env,))
 

@@ -118,6 +118,7 @@ def parse_config(argv=None):
         if getattr(cfg, name) is None:
             setattr(cfg, name, value)
     validate(cfg)
+    cfg.workers = min(cfg.workers, cfg.pop // 2 + 1)    # theta and m/2 pairs: no more jobs
     if cfg.delta_rho_n is None:
         cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
     if cfg.delta_rho_q is None:
