@@ -20,3 +20,14 @@ def test_markdown_table_from_files(tmp_path):
     text = tables.markdown([str(tmp_path)])
     row = [line for line in text.splitlines() if line.startswith("| IW-IES-Qu")][0]
     assert "-15.00 +- 5.00 (n=2)" in row and "-9.34" in row
+
+
+def test_runs_lines_report_escape_and_population_spread(tmp_path):
+    pop = dict(novelty_min=[0.5] * 60, novelty_max=[0.6] * 60, max_weight=[2.0] * 60)
+    for seed, final in enumerate([-80.0, -10.0]):
+        with open(tmp_path / f"case2_n_change1_seed{seed}.json", "w") as fh:
+            json.dump(dict(case="2", metric="n", seed=seed, average_return=-60.0,
+                           final_return=final, population=pop), fh)
+    lines = tables.runs([str(tmp_path)]).splitlines()
+    assert "| -80.00 | no | 0.100 | 2.00 |" in lines[2]
+    assert "| -10.00 | yes |" in lines[3]
