@@ -135,6 +135,9 @@ def validate(cfg):
         positive(name, integer=True)
     for name in ("sigma", "lr", "pretrain_lr", "rho_n", "rho_q"):
         positive(name)
+    for name in ("seed", "env_seed"):
+        if getattr(cfg, name) is not None and getattr(cfg, name) < 0:
+            fail(f"--{name.replace('_', '-')} must be >= 0, got {getattr(cfg, name)}")
     if cfg.pop % 2:
         fail(f"--pop must be even (antithetic pairs), got {cfg.pop}")
     for name in ("decay_n", "decay_q"):

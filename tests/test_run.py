@@ -26,7 +26,7 @@ def load(out, case, metric, change=1, seed=0):
     ["--sigma", "0"], ["--sigma", "-0.1"], ["--sigma", "nan"], ["--rho-n", "0"],
     ["--rho-q", "-1"], ["--lr", "0"], ["--generations", "0"], ["--workers", "0"],
     ["--horizon", "0"], ["--changes", "0"], ["--decay-n", "1.5"], ["--delta-rho-q", "-1"],
-    ["--sigma", "abc"], ["--no-such-flag"],
+    ["--sigma", "abc"], ["--no-such-flag"], ["--seed", "-1"], ["--env-seed", "-3"],
 ])
 def test_bad_input_one_line_and_exit_2(args, tmp_path):
     p = cli(*args, "--out", str(tmp_path), timeout=30)
