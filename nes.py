@@ -59,12 +59,15 @@ def mlp(layers, obs, bound):
     return np.tanh(x @ W + b) * bound
 
 
-def rollout(env, theta, hidden=HIDDEN):
-    """One episode of the deterministic policy theta: (return, behaviour b(pi_theta))."""
+def rollout(env, theta, seed=None, hidden=HIDDEN):
+    """One episode of the deterministic policy theta: (return, behaviour b(pi_theta)).
+
+    seed: passed to env.reset, so an environment with a random initial state starts
+    every instance of a generation from the same state on whichever worker."""
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     layers = unflatten(theta, obs_dim, act_dim, hidden)
     bound = env.action_space.high
-    obs, _ = env.reset()
+    obs, _ = env.reset(seed=seed)
     total = 0.0
     while True:
         obs, reward, terminated, truncated, _ = env.step(mlp(layers, obs, bound))
@@ -156,20 +159,21 @@ def _init_worker(make_env):
     _env = make_env()
 
 
-def _run_jobs(env, theta, task, sigma, jobs):
-    """Evaluate jobs [(index, key or None)]: None is theta itself, a key a +-eps pair.
+def _run_jobs(env, theta, task, sigma, seed, jobs):
+    """Evaluate jobs [(index, key or None)]: None is theta itself, a key a +-eps pair;
+    every episode starts from env.reset(seed=seed).
 
     Returns [(index, [returns], [behaviours])] -- scalars and traces, never eps."""
     env.set_task(task)
     out = []
     for index, key in jobs:
         if key is None:
-            r, b = rollout(env, theta)
+            r, b = rollout(env, theta, seed)
             out.append((index, [r], [b]))
         else:
             eps = perturbation(key, theta.size)
-            r1, b1 = rollout(env, theta + sigma * eps)
-            r2, b2 = rollout(env, theta - sigma * eps)
+            r1, b1 = rollout(env, theta + sigma * eps, seed)
+            r2, b2 = rollout(env, theta - sigma * eps, seed)
             out.append((index, [r1, r2], [b1, b2]))
     return out
 
@@ -195,15 +199,17 @@ class Evaluator:
             ctx = multiprocessing.get_context(start_method)
             self.pool = ctx.Pool(workers, initializer=_init_worker, initargs=(make_env,))
 
-    def evaluate(self, theta, task, keys, sigma):
+    def evaluate(self, theta, task, keys, sigma, seed=None):
         """theta (d,), keys: m/2 seed keys -> (r_theta, b_theta, f (m,), b (m, ...)).
 
-        Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k."""
+        Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k; seed is the
+        env.reset seed of every episode."""
         jobs = [(0, None)] + [(k + 1, key) for k, key in enumerate(keys)]
         if self.pool is None:
-            results = _run_jobs(self.env, theta, task, sigma, jobs)
+            results = _run_jobs(self.env, theta, task, sigma, seed, jobs)
         else:
-            chunks = [(theta, task, sigma, jobs[c::self.workers]) for c in range(self.workers)]
+            chunks = [(theta, task, sigma, seed, jobs[c::self.workers])
+                      for c in range(self.workers)]
             results = [r for part in self.pool.map(_run_chunk, chunks) for r in part]
         results.sort(key=lambda item: item[0])
         (_, [r_theta], [b_theta]), pairs = results[0], results[1:]
@@ -230,7 +236,8 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     """Run `generations` generations of (instance-weighted) NES from theta on `task`.
 
     weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1 (plain NES, eq. (8)).
-    seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)).
+    seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)),
+    and every episode of generation g starts from env.reset(seed=hash(seed_key + (g,))).
     progress(g, r_theta) is called after each generation.
     fitness: 'utility' (rank_utility of the returns, the authors' code) or 'return' (the
     raw returns, eqs. (8) and (13) as printed; a non-finite return counts as the worst).
@@ -241,7 +248,8 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     returns = []
     for g in range(generations):
         keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
-        r_theta, _, f, b = evaluator.evaluate(theta, task, keys, sigma)
+        reset_seed = _hash(tuple(seed_key) + (g,)) >> 32
+        r_theta, _, f, b = evaluator.evaluate(theta, task, keys, sigma, reset_seed)
         bad = ~np.isfinite(f)
         if bad.any():
             warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
@@ -256,5 +264,6 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
         returns.append(float(r_theta))
         if progress is not None:
             progress(g, r_theta)
-    r_final, b_final, _, _ = evaluator.evaluate(theta, task, [], sigma)
+    reset_seed = _hash(tuple(seed_key) + (generations,)) >> 32
+    r_final, b_final, _, _ = evaluator.evaluate(theta, task, [], sigma, reset_seed)
     return theta, returns, b_final
