@@ -73,9 +73,9 @@ class Config:
                         " or paper (rho += delta_rho)", choices=["authors", "paper"])
     mixing: str = arg("product", "IW-IES-Mix rule: product (authors: softmax(N/rho_n + Qu/rho_q))"
                       " or literal (eq. (18): softmax(N*Qu/rho_q))", choices=["product", "literal"])
-    distance: str = arg("mean", "behaviour distance for novelty: mean (eq. (20), mean Euclidean "
-                        "distance per step) or l2 (eq. (14), L2 norm of the whole trace)",
-                        choices=sorted(weights.DISTANCES))
+    distance: str = arg("mean", "behaviour distance for novelty: mean (eq. (20) / (22), mean "
+                        "distance per step) or l2 (eq. (14), L2 norm of the whole behaviour)",
+                        choices=weights.DISTANCES)
     rho_n: Optional[float] = per_case("initial novelty temperature rho_N")
     rho_q: Optional[float] = per_case("initial quality temperature rho_Qu")
     decay_n: Optional[float] = per_case("authors' schedule: fraction of generations over which 1/rho_N falls to 0")
@@ -229,7 +229,7 @@ def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
 
     def recorded(g, f, b):
         w = np.ones(len(f)) if weight_fn is None else weight_fn(g, f, b)
-        N = weights.novelty(b, b_prev, weights.DISTANCES[cfg.distance])
+        N = weights.novelty(b, b_prev, weights.distance_fn(cfg.distance, b_prev))
         for name, x in zip(stats, (weights.quality(f).max(), N.min(), N.max(), w.max())):
             stats[name].append(float(x))
         return w

@@ -1,6 +1,7 @@
 """Instance weights: novelty, quality, their mixing, and the temperature (Section III-C).
 
-Eq. (14): novelty N = dist(b(pi_z), b(pi_theta*)), with the navigation distance eq. (20);
+Eq. (14): novelty N = dist(b(pi_z), b(pi_theta*)), with the navigation distance eq. (20)
+or the locomotion distance eq. (22);
 eqs. (15), (17), (18): w = m * softmax(score / rho), so the weights sum to m and tend to
 1 as the temperature rho grows; eq. (16): quality Qu = return.  The temperature follows
 the paper's rule (rho += delta_rho each generation) or the authors' schedule (the inverse
@@ -17,15 +18,31 @@ def nav_distance(b, b_star):
     return np.sqrt(((np.asarray(b) - b_star) ** 2).sum(axis=-1)).mean(axis=-1)
 
 
+def loco_distance(b, b_star):
+    """Eq. (22): mean over the H steps of |x-offset difference| (eq. (21) behaviours).
+
+    b (..., H) offsets, b_star (H,) -> (...,) distances."""
+    return np.abs(np.asarray(b) - b_star).mean(axis=-1)
+
+
 def trace_l2_distance(b, b_star):
-    """Eq. (14) read literally: ||b - b_star||_2 of the whole concatenated trace.
+    """Eq. (14) read literally: ||b - b_star||_2 of the whole concatenated behaviour.
 
-    b (..., H, k), b_star (H, k) -> (...,); about sqrt(H) times larger than eq. (20)."""
+    b (..., *b_star.shape) -> (...,); sqrt(H) times the root-mean-square of (20) or (22)."""
     diff = np.asarray(b) - b_star
-    return np.sqrt((diff.reshape(*diff.shape[:-2], -1) ** 2).sum(axis=-1))
+    return np.sqrt((diff ** 2).sum(axis=tuple(range(-np.ndim(b_star), 0))))
 
 
-DISTANCES = {"mean": nav_distance, "l2": trace_l2_distance}
+DISTANCES = ("mean", "l2")
+
+
+def distance_fn(name, b_star):
+    """'mean': eq. (20) for (H, 2) traces, eq. (22) for (H,) offsets; 'l2': eq. (14)."""
+    if name == "l2":
+        return trace_l2_distance
+    if name == "mean":
+        return nav_distance if np.ndim(b_star) == 2 else loco_distance
+    raise ValueError(f"unknown distance {name!r}")
 
 
 def novelty(b, b_star, distance=nav_distance):
@@ -120,10 +137,10 @@ def make_weight_fn(metric, b_star, cfg):
 
     cfg supplies rho_n, rho_q (initial temperatures), schedule, mixing ('product' or
     'literal'), decay_n, decay_q (generations), delta_rho_n, delta_rho_q, and distance
-    (a key of DISTANCES)."""
+    ('mean' or 'l2', see distance_fn)."""
     if metric in ("fs", "ca"):
         return None
-    distance = DISTANCES[getattr(cfg, "distance", "mean")]
+    distance = distance_fn(getattr(cfg, "distance", "mean"), b_star)
 
     def rho_n(g):
         return temperature(g, cfg.rho_n, cfg.schedule, cfg.decay_n, cfg.delta_rho_n)

@@ -104,3 +104,12 @@ def test_trace_l2_distance_is_eq_14_read_literally():
     finally:
         del Cfg.distance
     np.testing.assert_allclose(w, W.novelty_weights([5.0, 0.0], Cfg.rho_n))
+
+
+def test_locomotion_distance_eq_22_and_l2_on_offsets():
+    b_star = np.array([0.0, 0.1, 0.3, 0.6])
+    b = np.array([[0.0, 0.2, 0.1, 0.6], [0.0, 0.1, 0.3, 0.6]])
+    np.testing.assert_allclose(W.loco_distance(b, b_star), [(0.1 + 0.2) / 4, 0.0])
+    np.testing.assert_allclose(W.trace_l2_distance(b, b_star), [np.sqrt(0.01 + 0.04), 0.0])
+    assert W.distance_fn("mean", b_star) is W.loco_distance
+    assert W.distance_fn("mean", np.zeros((4, 2))) is W.nav_distance

@@ -1,0 +1,171 @@
+"""MuJoCo locomotion at a goal velocity (paper Section IV-C, Fig. 6, Table VII).
+
+Swimmer, Hopper and HalfCheetah must move along +x at a goal velocity v_g that changes
+between environments.  The robots are Gymnasium's standard models, loaded from the
+installed package and stepped with `mujoco` directly; observations, frame skips and
+initial-state noise follow Gymnasium's v5 environments.  Reward per step:
+
+    r = alive bonus - c |v_x - v_g| - w_ctrl ||a||^2,    v_x = (x_after - x_before) / dt
+
+with x the root's x position (as Gymnasium), the alive bonus 1 for every robot (the
+paper's text; the authors' HalfCheetah had none, but the paper's returns need one), and
+c, w_ctrl from NOTES.md.  Hopper terminates when unhealthy (Gymnasium's rule).  The
+behaviour of eq. (21) is the centre of mass's x offset from the start at each of the H
+steps, padded with the last offset after early termination.  A simulation that goes
+non-finite or raises a MuJoCo warning ends the episode with reward -inf (the worst
+return) and a RuntimeWarning.
+"""
+import math
+import os
+import warnings
+
+import gymnasium
+import mujoco
+import numpy as np
+
+
+def model_path(xml):
+    """The model file shipped inside the installed gymnasium package (never copied here)."""
+    return os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", xml)
+
+
+class Locomotion(gymnasium.Env):
+    """A robot of Gymnasium's MuJoCo suite, rewarded for running at v_g along +x."""
+
+    xml = frame_skip = None
+    skip_qpos = 1              # leading qpos entries left out of the observation
+    c = 1.0                    # weight of |v_x - v_g|
+    ctrl_cost = 1e-2           # weight of ||a||^2
+    alive_bonus = 1.0
+    v_range = (0.0, 1.0)       # where v_g is drawn from
+    task_dim = 1
+
+    def __init__(self, horizon=100):
+        self.horizon = horizon
+        self.model = mujoco.MjModel.from_xml_path(model_path(self.xml))
+        self.data = mujoco.MjData(self.model)
+        self.dt = self.model.opt.timestep * self.frame_skip
+        self.init_qpos, self.init_qvel = self.data.qpos.copy(), self.data.qvel.copy()
+        self.root = 1          # the robot's root body; subtree_com[root] is its centre of mass
+        self._bad = [self.data.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADCTRL,
+                     mujoco.mjtWarning.mjWARN_BADQPOS,
+                     mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
+        obs_dim = len(self._obs())
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.model.nu,), np.float64)
+        self.v_goal = float(np.mean(self.v_range))
+        self.reset(seed=0)
+
+    # ------------------------------------------------------------ tasks
+    def original_task(self, rng):
+        return self.sample_task(rng)
+
+    def sample_task(self, rng):
+        """v_g uniform in the robot's range."""
+        return np.array([rng.uniform(*self.v_range)])
+
+    def set_task(self, task):
+        task = np.asarray(task, dtype=float)
+        if task.shape != (1,):
+            raise ValueError(f"{type(self).__name__} task must have 1 number (v_g)")
+        self.v_goal = float(task[0])
+
+    def task_feature(self):
+        return np.array([self.v_goal])
+
+    # ------------------------------------------------------------ dynamics
+    def _obs(self):
+        return np.concatenate((self.data.qpos[self.skip_qpos:], self.data.qvel))
+
+    def _noise(self):
+        """Gymnasium v5's initial-state noise: (qpos noise, qvel noise)."""
+        s = self.reset_noise
+        return (self.np_random.uniform(-s, s, self.model.nq),
+                self.np_random.uniform(-s, s, self.model.nv))
+
+    def unhealthy(self):
+        return False
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        mujoco.mj_resetData(self.model, self.data)
+        dq, dv = self._noise()
+        self.data.qpos[:] = self.init_qpos + dq
+        self.data.qvel[:] = self.init_qvel + dv
+        mujoco.mj_forward(self.model, self.data)
+        self.t = 0
+        self.x0 = float(self.data.subtree_com[self.root, 0])
+        self.trace = np.zeros(self.horizon)
+        return self._obs(), {}
+
+    def step(self, action):
+        d = self.data
+        d.ctrl[:] = action
+        a = np.clip(d.ctrl, -1.0, 1.0, out=d.ctrl)           # in place: no allocation
+        x_before = d.qpos[0]
+        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+        v_x = (d.qpos[0] - x_before) / self.dt
+        self.trace[self.t] = d.subtree_com[self.root, 0] - self.x0
+        self.t += 1
+        obs = self._obs()
+        if not math.isfinite(v_x) or any(w.number for w in self._bad):   # NaN or huge values
+            return self._blow_up(obs)
+        reward = self.alive_bonus - self.c * abs(v_x - self.v_goal) - self.ctrl_cost * float(a @ a)
+        terminated = self.unhealthy()
+        truncated = self.t >= self.horizon and not terminated
+        if terminated or truncated:
+            self.trace[self.t:] = self.trace[self.t - 1]
+        return obs, reward, terminated, truncated, {"x_velocity": v_x}
+
+    def _blow_up(self, obs):
+        """End the episode with the worst return: NaN, inf or MuJoCo's bad-acceleration reset."""
+        warnings.warn(f"{type(self).__name__}: the simulation became unstable; the episode "
+                      "ends with the worst return", RuntimeWarning, stacklevel=3)
+        self.trace[self.t - 1:] = self.trace[self.t - 2] if self.t > 1 else 0.0
+        return np.nan_to_num(obs), -np.inf, True, False, {}
+
+    def behaviour(self):
+        """Eq. (21): (H,) centre-of-mass x offsets x^i - x^0 of the last episode, padded."""
+        return self.trace.copy()
+
+
+class Swimmer(Locomotion):
+    xml, frame_skip, skip_qpos, reset_noise = "swimmer.xml", 4, 2, 0.1
+    c, ctrl_cost, v_range = 2.0, 1e-4, (0.0, 0.5)
+
+
+class Hopper(Locomotion):
+    xml, frame_skip, reset_noise = "hopper.xml", 4, 5e-3
+    c, ctrl_cost, v_range = 2.0, 1e-2, (0.0, 1.0)
+
+    def _obs(self):
+        return np.concatenate((self.data.qpos[1:], np.clip(self.data.qvel, -10, 10)))
+
+    def unhealthy(self):
+        """Gymnasium's rule: z in (0.7, inf), angle in (-0.2, 0.2), |state[2:]| < 100."""
+        z, angle = self.data.qpos[1], self.data.qpos[2]
+        state = np.concatenate((self.data.qpos[2:], self.data.qvel))
+        return not (z > 0.7 and -0.2 < angle < 0.2 and np.all(np.abs(state) < 100))
+
+
+class HalfCheetah(Locomotion):
+    xml, frame_skip, reset_noise = "half_cheetah.xml", 5, 0.1
+    c, ctrl_cost, v_range = 1.0, 1e-2, (0.0, 2.0)
+
+    def _obs(self):
+        """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 6."""
+        return np.concatenate((self.data.qpos[1:], self.data.qvel, self.data.xipos[self.root]))
+
+    def _noise(self):
+        s = self.reset_noise
+        return (self.np_random.uniform(-s, s, self.model.nq),
+                s * self.np_random.standard_normal(self.model.nv))
+
+
+ROBOTS = {"swimmer": Swimmer, "hopper": Hopper, "halfcheetah": HalfCheetah}
+
+
+def make(robot, horizon=100):
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}; choose from {sorted(ROBOTS)}")
+    return ROBOTS[robot](horizon)
