@@ -35,11 +35,22 @@ CASE_DEFAULTS = {
               rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0),
     "3": dict(pretrain_generations=500, pretrain_lr=1e-3, generations=500, lr=1e-3,
               rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+    "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                    rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0),
+    "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                   rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0),
+    "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                        rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0),
 }
+ROBOTS = ("swimmer", "hopper", "halfcheetah")
 METRIC_NAMES = {"fs": "FS", "ca": "CA", "n": "IW-IES-N", "qu": "IW-IES-Qu", "mix": "IW-IES-Mix"}
-PAPER_TABLE_IV = {"1": dict(fs=-49.12, ca=-37.94, n=-23.53, qu=-9.34, mix=-8.65),
-                  "2": dict(fs=-79.53, ca=-78.48, n=-38.59, qu=-78.50, mix=-31.43),
-                  "3": dict(fs=-42.91, ca=-39.67, n=-29.97, qu=-9.70, mix=-8.85)}
+PAPER = {  # average return over the adaptation generations: Tables IV, VI and VII
+    "1": dict(fs=-49.12, ca=-37.94, n=-23.53, qu=-9.34, mix=-8.65),
+    "2": dict(fs=-79.53, ca=-78.48, n=-38.59, qu=-78.50, mix=-31.43),
+    "3": dict(fs=-42.91, ca=-39.67, n=-29.97, qu=-9.70, mix=-8.85),
+    "swimmer": dict(fs=-17.48, ca=15.41, n=17.63, qu=21.14, mix=21.78),
+    "hopper": dict(fs=-8.64, ca=48.35, n=53.19, qu=68.81, mix=70.95),
+    "halfcheetah": dict(fs=-70.12, ca=3.57, n=15.31, qu=29.19, mix=32.48)}
 
 
 def per_case(help):
@@ -53,8 +64,9 @@ def arg(default, help, **kw):
 @dataclass
 class Config:
     """Every hyperparameter, declared once; the CLI and the saved configuration come from it."""
-    case: str = arg("1", "1 = goal moves, 2 = obstacle moves, 3 = puddles and goal move",
-                    choices=sorted(CASE_DEFAULTS))
+    case: str = arg("1", "navigation: 1 = goal moves, 2 = obstacle moves, 3 = puddles and "
+                    "goal move; locomotion at a goal velocity: swimmer, hopper, halfcheetah",
+                    choices=list(CASE_DEFAULTS))
     metric: str = arg("qu", "fs, ca, n, qu, mix, or all five on one theta*",
                       choices=[*weights.METRICS, "all"])
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
@@ -241,6 +253,10 @@ def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
     return theta, returns, b, stats
 
 
+def case_name(case):
+    return case.capitalize() if case in ROBOTS else f"Case {case}"
+
+
 def plot_curves(path, cfg, curves):
     """Return of the unperturbed theta per generation, one line per metric, changes in a row."""
     import matplotlib
@@ -253,7 +269,7 @@ def plot_curves(path, cfg, curves):
     for k in range(1, cfg.changes):
         ax.axvline(k * cfg.generations + 0.5, color="grey", ls=":", lw=0.8)
     ax.set(xlabel="generation" + (" (environment changes at dotted lines)" if cfg.changes > 1 else ""),
-           ylabel="return of theta", title=f"Case {cfg.case}, seed {cfg.seed}")
+           ylabel="return of theta", title=f"{case_name(cfg.case)}, seed {cfg.seed}")
     ax.legend()
     fig.tight_layout()
     tmp = f"{path}.tmp{os.getpid()}.png"
@@ -262,15 +278,23 @@ def plot_curves(path, cfg, curves):
     os.replace(tmp, path)
 
 
+def env_factory(case, horizon):
+    """A picklable callable that builds the environment of `case` (workers call it too)."""
+    if case in ROBOTS:
+        import envs_mujoco          # only the robots need mujoco
+        return functools.partial(envs_mujoco.make, case, horizon)
+    return functools.partial(envs_nav.make, int(case), horizon)
+
+
 def run(cfg, log=print):
     """The whole experiment for one configuration; returns {metric: [avg per change]}."""
-    env = envs_nav.make(int(cfg.case), cfg.horizon)
+    make_env = env_factory(cfg.case, cfg.horizon)
+    env = make_env()
     rng = np.random.default_rng([cfg.seed if cfg.env_seed is None else cfg.env_seed, 4])
     cfg.tasks = [env.original_task(rng)] + [env.sample_task(rng) for _ in range(cfg.changes)]
     metrics = weights.METRICS if cfg.metric == "all" else (cfg.metric,)
     os.makedirs(cfg.out, exist_ok=True)
     saved, curves, table = [], {}, {}
-    make_env = functools.partial(envs_nav.make, int(cfg.case), cfg.horizon)
     with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
         theta_star, b_star, _ = pretrained(cfg, evaluator, cfg.tasks[0], log)
         for metric in metrics:
@@ -298,9 +322,10 @@ def run(cfg, log=print):
 
 def print_table(cfg, table):
     """Average return over the adaptation generations, per metric and change (Table IV)."""
-    paper = PAPER_TABLE_IV.get(cfg.case, {})
+    paper = PAPER.get(cfg.case, {})
     head = " | ".join(f"change {k}" for k in range(1, cfg.changes + 1))
-    print(f"\nAverage return over {cfg.generations} adaptation generations, case {cfg.case}, seed {cfg.seed}")
+    print(f"\nAverage return over {cfg.generations} adaptation generations, "
+          f"{case_name(cfg.case)}, seed {cfg.seed}")
     print(f"{'method':<11} | {head} | mean     | paper")
     for metric, avgs in table.items():
         cells = " | ".join(f"{a:8.2f}" for a in avgs)

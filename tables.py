@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from run import METRIC_NAMES, PAPER_TABLE_IV
+from run import METRIC_NAMES, PAPER
 
 
 def mean_se(xs):
@@ -74,7 +74,7 @@ def markdown(directories):
             for case in sorted({c for c, _ in cells}):
                 xs = cells.get((case, metric))
                 row.append(f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)})" if xs else "")
-                row.append(f"{PAPER_TABLE_IV.get(case, {}).get(metric, float('nan')):.2f}")
+                row.append(f"{PAPER.get(case, {}).get(metric, float('nan')):.2f}")
         if any(row[1:]):
             rows.append(row)
     return "\n".join("| " + " | ".join(r) + " |" for r in [head, rule, *rows])
