@@ -10,8 +10,11 @@ initial-state noise follow Gymnasium's v5 environments.  Reward per step:
 with x the root's x position (as Gymnasium), the alive bonus 1 for every robot (the
 paper's text; the authors' HalfCheetah had none, but the paper's returns need one), and
 c, w_ctrl from NOTES.md.  Hopper terminates when unhealthy (Gymnasium's rule).  The
-behaviour of eq. (21) is the centre of mass's x offset from the start at each of the H
-steps, padded with the last offset after early termination.  A simulation that goes
+behaviour of eq. (21) is the centre of mass's x offset from the start before each of the
+H steps (so it starts at 0, like the navigation traces), padded with the last offset
+after early termination.  As in Gymnasium, body positions (the centre of mass, and the
+torso's in HalfCheetah's observation) come from MuJoCo's last forward pass, which runs at
+the start of each physics substep: one substep behind qpos.  A simulation that goes
 non-finite or raises a MuJoCo warning ends the episode with reward -inf (the worst
 return) and a RuntimeWarning.
 """
@@ -100,12 +103,12 @@ class Locomotion(gymnasium.Env):
 
     def step(self, action):
         d = self.data
+        self.trace[self.t] = d.subtree_com[self.root, 0] - self.x0    # before the step
         d.ctrl[:] = action
         a = np.clip(d.ctrl, -1.0, 1.0, out=d.ctrl)           # in place: no allocation
         x_before = d.qpos[0]
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         v_x = (d.qpos[0] - x_before) / self.dt
-        self.trace[self.t] = d.subtree_com[self.root, 0] - self.x0
         self.t += 1
         obs = self._obs()
         if not math.isfinite(v_x) or any(w.number for w in self._bad):   # NaN or huge values
@@ -114,14 +117,14 @@ class Locomotion(gymnasium.Env):
         terminated = self.unhealthy()
         truncated = self.t >= self.horizon and not terminated
         if terminated or truncated:
-            self.trace[self.t:] = self.trace[self.t - 1]
+            self.trace[self.t:] = d.subtree_com[self.root, 0] - self.x0
         return obs, reward, terminated, truncated, {"x_velocity": v_x}
 
     def _blow_up(self, obs):
         """End the episode with the worst return: NaN, inf or MuJoCo's bad-acceleration reset."""
         warnings.warn(f"{type(self).__name__}: the simulation became unstable; the episode "
                       "ends with the worst return", RuntimeWarning, stacklevel=3)
-        self.trace[self.t - 1:] = self.trace[self.t - 2] if self.t > 1 else 0.0
+        self.trace[self.t:] = self.trace[self.t - 1]
         return np.nan_to_num(obs), -np.inf, True, False, {}
 
     def behaviour(self):

@@ -1,0 +1,90 @@
+"""envs_mujoco.py: the Gymnasium API, sizes, the reward formula, termination, behaviour."""
+import warnings
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs_mujoco
+import nes
+
+SIZES = {"swimmer": (8, 2), "hopper": (11, 3), "halfcheetah": (20, 6)}
+
+
+@pytest.mark.parametrize("robot", SIZES)
+def test_check_env_and_sizes(robot):
+    env = envs_mujoco.make(robot)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")         # Gymnasium warns of unbounded Box spaces
+        check_env(env, skip_render_check=True)
+    assert env.observation_space.shape == (SIZES[robot][0],)
+    assert env.action_space.shape == (SIZES[robot][1],)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape
+
+
+@pytest.mark.parametrize("robot", SIZES)
+def test_reward_matches_velocity_from_positions(robot):
+    env = envs_mujoco.make(robot)
+    env.set_task(np.array([0.3]))
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        a = rng.uniform(-1.5, 1.5, env.action_space.shape)     # beyond the bounds: clipped
+        x0 = env.data.qpos[0]
+        _, r, term, _, _ = env.step(a)
+        v = (env.data.qpos[0] - x0) / (env.model.opt.timestep * env.frame_skip)
+        ac = np.clip(a, -1, 1)
+        assert r == pytest.approx(1.0 - env.c * abs(v - 0.3) - env.ctrl_cost * ac @ ac, abs=1e-12)
+        if term:
+            break
+
+
+def test_constants_of_notes():
+    s, h, c = envs_mujoco.Swimmer, envs_mujoco.Hopper, envs_mujoco.HalfCheetah
+    assert (s.c, s.ctrl_cost, s.v_range, s.frame_skip) == (2.0, 1e-4, (0.0, 0.5), 4)
+    assert (h.c, h.ctrl_cost, h.v_range, h.frame_skip) == (2.0, 1e-2, (0.0, 1.0), 4)
+    assert (c.c, c.ctrl_cost, c.v_range, c.frame_skip) == (1.0, 1e-2, (0.0, 2.0), 5)
+
+
+def test_hopper_terminates_when_unhealthy_and_pads_behaviour():
+    env = envs_mujoco.make("hopper")
+    env.reset(seed=0)
+    _, _, term, _, _ = env.step(np.zeros(3))
+    assert not term
+    env.data.qpos[2] = 0.5                                   # torso tilted past 0.2 rad
+    _, _, term, trunc, _ = env.step(np.zeros(3))
+    assert term and not trunc
+    b = env.behaviour()
+    assert b.shape == (100,) and b[0] == 0.0
+    assert np.all(b[2:] == b[2])                             # padded after termination
+
+
+@pytest.mark.parametrize("robot", SIZES)
+def test_behaviour_starts_at_zero_and_seeded_episodes_repeat(robot):
+    env = envs_mujoco.make(robot, horizon=30)
+    theta = nes.init_theta(*SIZES[robot], np.random.default_rng(0))
+    r1, b1 = nes.rollout(env, theta, seed=5)
+    r2, b2 = nes.rollout(env, theta, seed=5)
+    r3, _ = nes.rollout(env, theta, seed=6)
+    assert b1[0] == 0.0 and b1.shape == (30,)
+    assert r1 == r2 and np.array_equal(b1, b2) and r1 != r3
+
+
+def test_unstable_simulation_ends_with_the_worst_return():
+    env = envs_mujoco.make("halfcheetah")
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e12
+    with pytest.warns(RuntimeWarning, match="unstable"):
+        obs, r, term, _, _ = env.step(np.zeros(6))
+    assert r == -np.inf and term and np.all(np.isfinite(obs))
+
+
+def test_worker_count_does_not_change_results():
+    runs = []
+    for workers in (1, 2):
+        with nes.Evaluator(envs_mujoco.Hopper, workers) as ev:
+            theta = nes.init_theta(11, 3, np.random.default_rng(0))
+            runs.append(nes.evolve(ev, theta, np.array([0.5]), 2, 1e-2, 0.05, 4, (0, 1, 0)))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1]
