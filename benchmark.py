@@ -2,6 +2,7 @@
 
     python benchmark.py                 # Cases I and II, --workers 1 and 2
     python benchmark.py --generations 50 --cases 1
+    python benchmark.py --robots swimmer hopper halfcheetah --cases
 
 Prints, per case and worker count, seconds per generation of nes.evolve with IW-IES-Mix
 weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the speed-up against
@@ -10,6 +11,11 @@ generation with 1 worker, 0.40 s with 2), and the share of a generation spent ou
 the rollouts: rebuilding noise, weights, the update and the transfer to and from workers.
 The rollout time is measured by running the same 17 rollouts in this process; with W
 workers the rollouts' share of a generation is the slowest worker's share of them.
+
+For the robots it prints the microseconds per environment step against a bare
+`mujoco.mj_step` loop with the same frame skip (the ratio is the environment's overhead),
+and seconds per generation at each worker count with the speed-up of the last over the
+first.
 """
 import argparse
 import functools
@@ -87,13 +93,70 @@ def time_generation(case, workers, generations):
         return (time.perf_counter() - start) / (generations + 1 / 17)
 
 
+def time_robot_steps(robot, steps=2000):
+    """(us per env.step, us per bare mj_step of frame_skip substeps), best of 5 blocks."""
+    import mujoco
+    import envs_mujoco
+    env = envs_mujoco.make(robot)
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng(0))
+    layers = nes.unflatten(theta, env.observation_space.shape[0], env.action_space.shape[0])
+    actions = [nes.mlp(layers, env.reset(seed=i)[0], 1.0) for i in range(steps)]
+    bare = mujoco.MjData(env.model)
+    best_env = best_bare = np.inf
+    for _ in range(5):
+        env.reset(seed=0)
+        start = time.perf_counter()
+        for a in actions[:steps // 5]:
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset(seed=0)
+        best_env = min(best_env, (time.perf_counter() - start) / (steps // 5))
+        mujoco.mj_resetData(env.model, bare)
+        start = time.perf_counter()
+        for a in actions[:steps // 5]:
+            bare.ctrl[:] = a
+            mujoco.mj_step(env.model, bare, nstep=env.frame_skip)
+        best_bare = min(best_bare, (time.perf_counter() - start) / (steps // 5))
+    return best_env * 1e6, best_bare * 1e6
+
+
+def time_robot_generation(robot, workers, generations):
+    import envs_mujoco
+    env = envs_mujoco.make(robot)
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng(0))
+    with nes.Evaluator(functools.partial(envs_mujoco.make, robot), workers) as ev:
+        nes.evolve(ev, theta, np.array([0.5]), 1, 1e-3, 0.05, 16, (0, 1, 0))      # warm up
+        start = time.perf_counter()
+        nes.evolve(ev, theta, np.array([0.5]), generations, 1e-3, 0.05, 16, (0, 1, 0))
+        return (time.perf_counter() - start) / (generations + 1 / 17)
+
+
+def robots(names, workers, generations):
+    print(f"{'robot':>11} {'us/step':>8} {'bare':>8} {'ratio':>6}   s/gen at workers "
+          + ", ".join(map(str, workers)) + "   speed-up")
+    for robot in names:
+        env_us, bare_us = time_robot_steps(robot)
+        per_gen = [time_robot_generation(robot, w, generations) for w in workers]
+        gens = ", ".join(f"{t:.4f}" for t in per_gen)
+        print(f"{robot:>11} {env_us:8.1f} {bare_us:8.1f} {env_us / bare_us:6.2f}   {gens}"
+              f"   {per_gen[0] / per_gen[-1]:.2f}x")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--generations", type=int, default=100)
-    parser.add_argument("--cases", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--cases", type=int, nargs="*", default=[1, 2])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--robots", nargs="*", default=[],
+                        choices=["swimmer", "hopper", "halfcheetah"])
     args = parser.parse_args()
+    if args.robots:
+        robots(args.robots, args.workers, max(5, args.generations // 5))
+    if not args.cases:
+        return
     print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'vs authors':>10} {'outside rollouts':>16}"
           f"   (parent: noise, weights, update, ms)")
     for case in args.cases:

@@ -20,6 +20,7 @@ return) and a RuntimeWarning.
 """
 import math
 import os
+import re
 import warnings
 
 import gymnasium
@@ -30,6 +31,21 @@ import numpy as np
 def model_path(xml):
     """The model file shipped inside the installed gymnasium package (never copied here)."""
     return os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", xml)
+
+
+def load_model(xml):
+    """The compiled model.  HalfCheetah's file uses the `settotalmass` compiler attribute,
+    which MuJoCo >= 3.3 warns about on every load; it is applied after compiling instead
+    (mj_setTotalmass, then mj_setConst), which gives a bit-identical model."""
+    with open(model_path(xml)) as fh:
+        text = fh.read()
+    total = re.search(r'\s*settotalmass="([^"]+)"', text)
+    if total is None:
+        return mujoco.MjModel.from_xml_string(text)
+    model = mujoco.MjModel.from_xml_string(text.replace(total.group(0), ""))
+    mujoco.mj_setTotalmass(model, float(total.group(1)))
+    mujoco.mj_setConst(model, mujoco.MjData(model))
+    return model
 
 
 class Locomotion(gymnasium.Env):
@@ -45,7 +61,7 @@ class Locomotion(gymnasium.Env):
 
     def __init__(self, horizon=100):
         self.horizon = horizon
-        self.model = mujoco.MjModel.from_xml_path(model_path(self.xml))
+        self.model = load_model(self.xml)
         self.data = mujoco.MjData(self.model)
         self.dt = self.model.opt.timestep * self.frame_skip
         self.init_qpos, self.init_qvel = self.data.qpos.copy(), self.data.qvel.copy()

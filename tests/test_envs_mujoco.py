@@ -88,3 +88,16 @@ def test_worker_count_does_not_change_results():
             runs.append(nes.evolve(ev, theta, np.array([0.5]), 2, 1e-2, 0.05, 4, (0, 1, 0)))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1]
+
+
+@pytest.mark.parametrize("xml", ["half_cheetah.xml", "hopper.xml", "swimmer.xml"])
+def test_loaded_model_simulates_exactly_like_the_package_file(xml):
+    import mujoco
+    reference = mujoco.MjModel.from_xml_path(envs_mujoco.model_path(xml))
+    ours = envs_mujoco.load_model(xml)
+    d1, d2 = mujoco.MjData(reference), mujoco.MjData(ours)
+    for _ in range(300):
+        d1.ctrl[:] = d2.ctrl[:] = np.sin(10 * d1.time)
+        mujoco.mj_step(reference, d1)
+        mujoco.mj_step(ours, d2)
+    np.testing.assert_array_equal(d1.qpos, d2.qpos)
