@@ -2,14 +2,17 @@
 
     python tables.py results/navigation/case1/defaults results/navigation/case2/defaults
     python tables.py --runs results/navigation/case2/defaults     # one line per run
+    python tables.py --runs --above -10 results/navigation/case1/defaults
 
 Reads every `case*_*_change*_seed*.json` that run.py wrote under the given directories and
 prints a Markdown table like the paper's Table IV: one row per method, one column per
 (case, directory), each cell the mean over the files (one file = one environment change
 and seed) +- the standard error of that mean, and how many files it averages.  `--runs` prints one line per results file instead: its
-average and final return, whether it "escaped" (final return above ESCAPED, which an agent
-stuck below Case II's square, at least 0.7 from the goal, cannot reach), and how spread out
-the population was over the first 50 generations (median novelty range and largest weight).
+first (the jump-start), average and final return, the first generation whose return is
+above a level (`--above R`, default ESCAPED: an agent stuck below Case II's square, at
+least 0.7 from the goal, cannot get above it), and how spread out the population was
+over the first 50 generations (median novelty range and largest weight); then one line
+per method: mean first and final return, and how many runs got above the level.
 """
 import glob
 import json
@@ -35,19 +38,35 @@ def files(directory):
     return sorted(glob.glob(os.path.join(directory, "**", "case*_change*_seed*.json"), recursive=True))
 
 
-def runs(directories):
-    """One line per results file (see the module docstring)."""
-    lines = ["| file | average | final | escaped | novelty range | largest weight |",
-             "| --- | ---: | ---: | :---: | ---: | ---: |"]
+def first_above(returns, level):
+    """1-based generation of the first return above `level`, or None."""
+    return next((g + 1 for g, r in enumerate(returns) if r is not None and r > level), None)
+
+
+def runs(directories, level=ESCAPED):
+    """One line per results file, then one per (case, metric): see the module docstring."""
+    lines = [f"| file | first | average | final | first gen > {level:g} | novelty range | largest weight |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    summary = {}
     for d in directories:
         for path in files(d):
             with open(path) as fh:
                 r = json.load(fh)
-            p, final = r["population"], r["final_return"]
-            spread = np.median(np.subtract(p["novelty_max"][:50], p["novelty_min"][:50]))
-            lines.append(f"| {os.path.relpath(path, d)} | {r['average_return']:.2f} | {final:.2f} | "
-                         f"{'yes' if final > ESCAPED else 'no'} | {spread:.3f} | "
-                         f"{np.median(p['max_weight'][:50]):.2f} |")
+            rets, p = r["returns"], r.get("population")     # older files have no population
+            g = first_above(rets, level)
+            spread = (f"{np.median(np.subtract(p['novelty_max'][:50], p['novelty_min'][:50])):.3f} | "
+                      f"{np.median(p['max_weight'][:50]):.2f}") if p else "- | -"
+            lines.append(f"| {os.path.relpath(path, d)} | {rets[0]:.2f} | {r['average_return']:.2f} | "
+                         f"{r['final_return']:.2f} | {g or '-'} | {spread} |")
+            summary.setdefault((d, r["case"], r["metric"]), []).append((rets[0], r["final_return"], g))
+    lines += ["", f"| results | method | runs | first | final | runs above {level:g} | median first gen above |",
+              "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
+    order = list(METRIC_NAMES)
+    for (d, case, metric), xs in sorted(summary.items(), key=lambda kv: (kv[0][:2], order.index(kv[0][2]))):
+        first, final, gens = zip(*xs)
+        hit = [g for g in gens if g]
+        lines.append(f"| {d} | {METRIC_NAMES[metric]} | {len(xs)} | {np.mean(first):.2f} | "
+                     f"{np.mean(final):.2f} | {len(hit)} | {np.median(hit) if hit else '-'} |")
     return "\n".join(lines)
 
 
@@ -81,6 +100,12 @@ def markdown(directories):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2 or sys.argv[1:] == ["--runs"]:
+    args = sys.argv[1:]
+    if not args or args == ["--runs"]:
         sys.exit(__doc__)
-    print(runs(sys.argv[2:]) if sys.argv[1] == "--runs" else markdown(sys.argv[1:]))
+    if args[0] != "--runs":
+        print(markdown(args))
+    elif args[1] == "--above":
+        print(runs(args[3:], float(args[2])))
+    else:
+        print(runs(args[1:]))

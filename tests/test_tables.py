@@ -26,8 +26,10 @@ def test_runs_lines_report_escape_and_population_spread(tmp_path):
     pop = dict(novelty_min=[0.5] * 60, novelty_max=[0.6] * 60, max_weight=[2.0] * 60)
     for seed, final in enumerate([-80.0, -10.0]):
         with open(tmp_path / f"case2_n_change1_seed{seed}.json", "w") as fh:
-            json.dump(dict(case="2", metric="n", seed=seed, average_return=-60.0,
-                           final_return=final, population=pop), fh)
+            json.dump(dict(case="2", metric="n", seed=seed, average_return=-60.0, final_return=final,
+                           returns=[-90.0, -70.0, final], population=pop), fh)
     lines = tables.runs([str(tmp_path)]).splitlines()
-    assert "| -80.00 | no | 0.100 | 2.00 |" in lines[2]
-    assert "| -10.00 | yes |" in lines[3]
+    assert lines[2].endswith("| -90.00 | -60.00 | -80.00 | - | 0.100 | 2.00 |")
+    assert lines[3].endswith("| -90.00 | -60.00 | -10.00 | 3 | 0.100 | 2.00 |")
+    assert lines[-1].endswith("| IW-IES-N | 2 | -90.00 | -45.00 | 1 | 3.0 |")
+    assert "| 2 | 2.0 |" in tables.runs([str(tmp_path)], level=-75.0).splitlines()[-1]
