@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from run import METRIC_NAMES, PAPER
+from run import METRIC_NAMES, PAPER, case_name
 
 
 def mean_se(xs):
@@ -85,7 +85,7 @@ def markdown(directories):
     head, rule, rows = ["method"], ["---"], []
     for d, cells in columns:
         for case in sorted({c for c, _ in cells}):
-            head += [f"Case {case} ({os.path.basename(os.path.normpath(d))})", "paper"]
+            head += [f"{case_name(case)} ({os.path.basename(os.path.normpath(d))})", "paper"]
             rule += ["---:", "---:"]
     for metric, name in METRIC_NAMES.items():
         row = [name]
