@@ -84,7 +84,9 @@ def test_ctrl_c_stops_cleanly_leaving_no_worker(tmp_path):
     out = str(tmp_path)
     proc = subprocess.Popen([sys.executable, "run.py", "--case", "1", "--pretrain-generations",
                              "100000", "--workers", "2", "--log-every", "1", "--out", out],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            # a shell's background jobs ignore SIGINT, and children inherit that
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     proc.stdout.readline()                                   # the first generation has run
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
