@@ -9,8 +9,10 @@ weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the speed-up 
 the authors' code (measured on this kind of machine at Case I's settings: 0.60 s per
 generation with 1 worker, 0.40 s with 2), and the share of a generation spent outside
 the rollouts: rebuilding noise, weights, the update and the transfer to and from workers.
-The rollout time is measured by running the same 17 rollouts in this process; with W
-workers the rollouts' share of a generation is the slowest worker's share of them.
+"Inside rollouts" is the time the slowest worker of each generation spent evaluating its
+share of the population (Evaluator.busy_seconds, measured in the worker); the rest is the
+parent's noise, weights and update, the transfer, and waiting.  Two processes on this
+machine run each about 25% slower than one alone (shared caches), which no pool can fix.
 
 For the robots it prints the microseconds per environment step against a bare
 `mujoco.mj_step` loop with the same frame skip (the ratio is the environment's overhead),
@@ -44,20 +46,6 @@ def population(case, seed=0, pop=16, sigma=0.05):
     return env, task, theta, keys
 
 
-def time_rollouts(env, task, theta, keys, sigma=0.05, repeats=5):
-    """Seconds for the 1 + m rollouts of a generation, without noise or transfer."""
-    env.set_task(task)
-    thetas = [theta] + [theta + s * sigma * nes.perturbation(k, theta.size)
-                        for k in keys for s in (1, -1)]
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for th in thetas:
-            nes.rollout(env, th)
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def time_outside_parts(env, task, theta, keys, sigma=0.05, repeats=20):
     """Seconds of the non-rollout parts done in the parent: noise, weights, update."""
     m = 2 * len(keys)
@@ -81,16 +69,17 @@ def time_outside_parts(env, task, theta, keys, sigma=0.05, repeats=20):
     return parts
 
 
-def time_generation(case, workers, generations):
-    env, task, theta, keys = population(case)
-    b_star = np.zeros((env.horizon, 2))
-    weight_fn = weights.make_weight_fn("mix", b_star, Mix)
-    with nes.Evaluator(functools.partial(envs_nav.make, case), workers) as ev:
-        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)   # warm up
+def time_generation(make_env, task, theta, workers, generations, weight_fn=None):
+    """(seconds per generation, seconds of it the slowest worker spent evaluating)."""
+    with nes.Evaluator(make_env, workers) as ev:
+        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)       # warm up
+        ev.busy_seconds.clear()
         start = time.perf_counter()
         nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)
-        # evolve runs one extra evaluation of theta at the end: 1/17 of a generation
-        return (time.perf_counter() - start) / (generations + 1 / 17)
+        elapsed = time.perf_counter() - start
+    # evolve runs one extra evaluation of theta at the end: 1/17 of a generation
+    per = generations + 1 / 17
+    return elapsed / per, sum(ev.busy_seconds) / per
 
 
 def time_robot_steps(robot, steps=2000):
@@ -159,15 +148,15 @@ def main():
         return
     print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'vs authors':>10} {'outside rollouts':>16}"
           f"   (parent: noise, weights, update, ms)")
+    nes.noise_table()                              # built once, outside every timing
     for case in args.cases:
         env, task, theta, keys = population(case)
-        rollouts = time_rollouts(env, task, theta, keys)
+        weight_fn = weights.make_weight_fn("mix", np.zeros((env.horizon, 2)), Mix)
         parts = time_outside_parts(env, task, theta, keys)
-        jobs = [1] + [2] * len(keys)              # rollouts per job: theta, then the pairs
+        make_env = functools.partial(envs_nav.make, case)
         for w in args.workers:
-            per_gen = time_generation(case, w, args.generations)
-            slowest = max(sum(jobs[c::w]) for c in range(w)) / sum(jobs)
-            outside = 1 - rollouts * slowest / per_gen
+            per_gen, inside = time_generation(make_env, task, theta, w, args.generations, weight_fn)
+            outside = 1 - inside / per_gen
             ref = AUTHORS_S_PER_GEN.get(w)
             speedup = f"{ref / per_gen:9.1f}x" if ref else f"{'-':>10}"
             ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())

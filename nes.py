@@ -11,6 +11,7 @@ utility of the authors' code (see `rank_utility`), not the raw return.
 """
 import multiprocessing
 import signal
+import time
 import warnings
 
 import numpy as np
@@ -179,7 +180,9 @@ def _run_jobs(env, theta, task, sigma, seed, jobs):
 
 
 def _run_chunk(args):
-    return _run_jobs(_env, *args)
+    start = time.perf_counter()
+    out = _run_jobs(_env, *args)
+    return time.perf_counter() - start, out
 
 
 class Evaluator:
@@ -188,12 +191,15 @@ class Evaluator:
     make_env: a picklable callable returning an environment (the workers build their own).
     workers: 1 runs in this process; N > 1 starts one multiprocessing.Pool of N processes
     for the whole run.  start_method: None (the platform default), 'fork', 'spawn' or
-    'forkserver'.  Use as a context manager so the pool never outlives the run."""
+    'forkserver'.  Use as a context manager so the pool never outlives the run.
+    busy_seconds: per evaluate call, the seconds its slowest worker spent evaluating
+    (rollouts and their perturbations), for benchmark.py."""
 
     def __init__(self, make_env, workers=1, start_method=None):
         self.workers = workers
         self.env = make_env()
         self.pool = None
+        self.busy_seconds = []
         if workers > 1:
             noise_table()        # built before the workers start, so 'fork' shares it
             ctx = multiprocessing.get_context(start_method)
@@ -206,11 +212,15 @@ class Evaluator:
         env.reset seed of every episode."""
         jobs = [(0, None)] + [(k + 1, key) for k, key in enumerate(keys)]
         if self.pool is None:
+            start = time.perf_counter()
             results = _run_jobs(self.env, theta, task, sigma, seed, jobs)
+            self.busy_seconds.append(time.perf_counter() - start)
         else:
             chunks = [(theta, task, sigma, seed, jobs[c::self.workers])
                       for c in range(self.workers)]
-            results = [r for part in self.pool.map(_run_chunk, chunks) for r in part]
+            parts = self.pool.map(_run_chunk, chunks)
+            self.busy_seconds.append(max(seconds for seconds, _ in parts))
+            results = [r for _, part in parts for r in part]
         results.sort(key=lambda item: item[0])
         (_, [r_theta], [b_theta]), pairs = results[0], results[1:]
         f = np.array([r for _, rs, _ in pairs for r in rs], dtype=float)
