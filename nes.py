@@ -11,6 +11,7 @@ utility of the authors' code (see `rank_utility`), not the raw return.
 """
 import multiprocessing
 import signal
+import sys
 import time
 import warnings
 
@@ -189,8 +190,10 @@ class Evaluator:
     """Evaluates theta and its antithetic population, in-process or on a persistent Pool.
 
     make_env: a picklable callable returning an environment (the workers build their own).
-    workers: 1 runs in this process; N > 1 starts one multiprocessing.Pool of N processes
-    for the whole run.  start_method: None (the platform default), 'fork', 'spawn' or
+    workers: 1 runs in this process; N > 1 starts one multiprocessing.Pool of N - 1
+    processes for the whole run, and this process is the N-th worker: it evaluates the
+    first share of the population while the pool evaluates the others, so the pool's
+    round trip overlaps with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
     'forkserver'.  Use as a context manager so the pool never outlives the run.
     busy_seconds: per evaluate call, the seconds its slowest worker spent evaluating
     (rollouts and their perturbations), for benchmark.py."""
@@ -200,10 +203,15 @@ class Evaluator:
         self.env = make_env()
         self.pool = None
         self.busy_seconds = []
+        self._switch = sys.getswitchinterval()
         if workers > 1:
             noise_table()        # built before the workers start, so 'fork' shares it
+            # The pool's handler threads need the GIL to send tasks and take results while
+            # this process computes its share; a 1 ms switch interval (default 5 ms) lets
+            # them in promptly, which halves the pool's overhead per generation here.
+            sys.setswitchinterval(1e-3)
             ctx = multiprocessing.get_context(start_method)
-            self.pool = ctx.Pool(workers, initializer=_init_worker, initargs=(make_env,))
+            self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
 
     def evaluate(self, theta, task, keys, sigma, seed=None):
         """theta (d,), keys: m/2 seed keys -> (r_theta, b_theta, f (m,), b (m, ...)).
@@ -211,16 +219,13 @@ class Evaluator:
         Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k; seed is the
         env.reset seed of every episode."""
         jobs = [(0, None)] + [(k + 1, key) for k, key in enumerate(keys)]
-        if self.pool is None:
-            start = time.perf_counter()
-            results = _run_jobs(self.env, theta, task, sigma, seed, jobs)
-            self.busy_seconds.append(time.perf_counter() - start)
-        else:
-            chunks = [(theta, task, sigma, seed, jobs[c::self.workers])
-                      for c in range(self.workers)]
-            parts = self.pool.map(_run_chunk, chunks)
-            self.busy_seconds.append(max(seconds for seconds, _ in parts))
-            results = [r for _, part in parts for r in part]
+        chunks = [(theta, task, sigma, seed, jobs[c::self.workers]) for c in range(self.workers)]
+        pending = self.pool.map_async(_run_chunk, chunks[1:]) if self.pool else None
+        start = time.perf_counter()
+        mine = _run_jobs(self.env, *chunks[0])                       # this process's share
+        parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
+        self.busy_seconds.append(max(seconds for seconds, _ in parts))
+        results = [r for _, part in parts for r in part]
         results.sort(key=lambda item: item[0])
         (_, [r_theta], [b_theta]), pairs = results[0], results[1:]
         f = np.array([r for _, rs, _ in pairs for r in rs], dtype=float)
@@ -232,6 +237,7 @@ class Evaluator:
             self.pool.terminate()
             self.pool.join()
             self.pool = None
+            sys.setswitchinterval(self._switch)
 
     def __enter__(self):
         return self
