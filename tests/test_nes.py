@@ -139,3 +139,15 @@ def test_nan_returns_are_ranked_worst_and_theta_stays_finite():
 def test_evolve_rejects_odd_population():
     with nes.Evaluator(envs_nav.GoalNav, 1) as ev, pytest.raises(ValueError, match="even"):
         nes.evolve(ev, np.zeros(nes.num_params(2, 2)), np.zeros(2), 1, 1e-2, 0.05, 7, (0,))
+
+
+def test_busy_seconds_one_entry_per_evaluation_within_its_wall_time():
+    import time
+    theta = nes.init_theta(2, 2, np.random.default_rng(0))
+    keys = [(0, 1, 0, 0, k) for k in range(4)]
+    for workers in (1, 2):
+        with nes.Evaluator(envs_nav.GoalNav, workers) as ev:
+            start = time.perf_counter()
+            ev.evaluate(theta, np.array([0.3, 0.3]), keys, 0.05, 0)
+            wall = time.perf_counter() - start
+            assert len(ev.busy_seconds) == 1 and 0 < ev.busy_seconds[0] <= wall
