@@ -3,6 +3,7 @@
     python benchmark.py                 # Cases I and II, --workers 1 and 2
     python benchmark.py --generations 50 --cases 1
     python benchmark.py --robots swimmer hopper halfcheetah --cases
+    python benchmark.py --machine --cases   # noise table, parallel slowdown, GIL switch interval
 
 Prints, per case and worker count, seconds per generation of nes.evolve with IW-IES-Mix
 weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the speed-up against
@@ -133,6 +134,53 @@ def robots(names, workers, generations):
               f"   {per_gen[0] / per_gen[-1]:.2f}x")
 
 
+def _rollouts_alone(n):
+    """ms per Case I rollout of a fixed theta, n rollouts in this process."""
+    env, task, theta, _ = population(1)
+    env.set_task(task)
+    start = time.perf_counter()
+    for _ in range(n):
+        nes.rollout(env, theta, 0)
+    return (time.perf_counter() - start) / n * 1e3
+
+
+def machine(repeats=3):
+    """The three facts README's Speed section rests on, measured here."""
+    import multiprocessing
+    import sys
+    nes.noise_table()
+    n = 2000
+    start = time.perf_counter()
+    for _ in range(n):
+        np.random.default_rng((1, 2, 3, 4, 5)).standard_normal(17154)
+    fresh = (time.perf_counter() - start) / n * 1e6
+    start = time.perf_counter()
+    for _ in range(n):
+        nes.perturbation((1, 2, 3, 4, 5), 17154)
+    table = (time.perf_counter() - start) / n * 1e6
+    print(f"one perturbation (d = 17,154): {fresh:.0f} us of fresh normals, {table:.1f} us from the table")
+    alone = _rollouts_alone(200)
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        both = pool.map(_rollouts_alone, [200, 200])
+    print(f"Case I rollout: {alone:.2f} ms in one process alone, "
+          f"{np.mean(both):.2f} ms each in two at once ({np.mean(both) / alone - 1:+.0%})")
+    env, task, theta, keys = population(1)
+    with nes.Evaluator(functools.partial(envs_nav.make, 1), 2) as ev:   # sets 1 ms itself
+        for _ in range(5):
+            ev.evaluate(theta, task, keys, 0.05, 0)
+        for _ in range(repeats):
+            for interval in (0.005, 0.001):
+                sys.setswitchinterval(interval)
+                ev.busy_seconds.clear()
+                start = time.perf_counter()
+                for _ in range(60):
+                    ev.evaluate(theta, task, keys, 0.05, 0)
+                wall = (time.perf_counter() - start) / 60
+                print(f"2 workers, GIL switch interval {interval * 1e3:.0f} ms: evaluate "
+                      f"{wall * 1e3:.2f} ms, {1 - np.mean(ev.busy_seconds) / wall:.1%} of it "
+                      "outside the slowest worker's evaluation")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -141,7 +189,11 @@ def main():
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--robots", nargs="*", default=[],
                         choices=["swimmer", "hopper", "halfcheetah"])
+    parser.add_argument("--machine", action="store_true",
+                        help="noise-table cost, two-process slowdown, switch-interval A/B")
     args = parser.parse_args()
+    if args.machine:
+        machine()
     if args.robots:
         robots(args.robots, args.workers, max(5, args.generations // 5))
     if not args.cases:
