@@ -248,13 +248,17 @@ class Evaluator:
 
 # ---------------------------------------------------------------- Algorithm 2
 def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
-           weight_fn=None, progress=None, fitness="utility"):
+           weight_fn=None, progress=None, fitness="utility", monitor=None):
     """Run `generations` generations of (instance-weighted) NES from theta on `task`.
 
     weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1 (plain NES, eq. (8)).
     seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)),
     and every episode of generation g starts from env.reset(seed=hash(seed_key + (g,))).
     progress(g, r_theta) is called after each generation.
+    monitor(g, info), if given, is called before each update with info = dict(theta (the
+    theta before the update), r_theta, f (m,) returns, u (m,) fitness fed to eq. (13),
+    w (m,) weights, b (m, ...) behaviours, grad (eq. (13) with w), grad_plain (eq. (8),
+    w = 1)), for telemetry and pictures; it costs one more (m, d) product.
     fitness: 'utility' (rank_utility of the returns, the authors' code) or 'return' (the
     raw returns, eqs. (8) and (13) as printed; a non-finite return counts as the worst).
     Returns theta, the per-generation return of the unperturbed theta (before its update),
@@ -276,7 +280,11 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
             u = np.where(bad, f[~bad].min() if (~bad).any() else 0.0, f)
         w = np.ones(pop) if weight_fn is None else weight_fn(g, f, b)
         eps = antithetic(np.array([perturbation(key, theta.size) for key in keys]))
-        theta = gradient_step(theta, weighted_gradient(eps, u, w, sigma), lr)
+        grad = weighted_gradient(eps, u, w, sigma)
+        if monitor is not None:
+            monitor(g, dict(theta=theta, r_theta=float(r_theta), f=f, u=u, w=w, b=b, grad=grad,
+                            grad_plain=weighted_gradient(eps, u, np.ones(pop), sigma)))
+        theta = gradient_step(theta, grad, lr)
         returns.append(float(r_theta))
         if progress is not None:
             progress(g, r_theta)

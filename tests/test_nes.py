@@ -151,3 +151,22 @@ def test_busy_seconds_one_entry_per_evaluation_within_its_wall_time():
             ev.evaluate(theta, np.array([0.3, 0.3]), keys, 0.05, 0)
             wall = time.perf_counter() - start
             assert len(ev.busy_seconds) == 1 and 0 < ev.busy_seconds[0] <= wall
+
+
+def test_monitor_sees_the_gradient_that_moves_theta():
+    seen = []
+    w = np.array([2.0, 0, 0, 0, 1, 1, 3, 1])
+    with nes.Evaluator(envs_nav.GoalNav, 1) as ev:
+        theta0 = nes.init_theta(2, 2, np.random.default_rng(0))
+        theta, _, _ = nes.evolve(ev, theta0, np.array([0.3, 0.3]), 2, 1e-2, 0.05, 8, (1, 0, 0),
+                                 weight_fn=lambda g, f, b: w,
+                                 monitor=lambda g, info: seen.append(info))
+    assert len(seen) == 2
+    np.testing.assert_array_equal(seen[0]["theta"], theta0)
+    np.testing.assert_allclose(seen[1]["theta"], theta0 + 1e-2 * seen[0]["grad"])
+    np.testing.assert_allclose(theta, seen[1]["theta"] + 1e-2 * seen[1]["grad"])
+    info = seen[0]
+    np.testing.assert_array_equal(info["w"], w)
+    assert not np.allclose(info["grad"], info["grad_plain"])      # the weights changed it
+    np.testing.assert_array_equal(info["u"], nes.rank_utility(info["f"]))
+    assert info["b"].shape == (8, 100, 2)
