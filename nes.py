@@ -61,18 +61,26 @@ def mlp(layers, obs, bound):
     return np.tanh(x @ W + b) * bound
 
 
-def rollout(env, theta, seed=None, hidden=HIDDEN):
+def mlp_policy(theta, env):
+    """The MLP as a policy for `env`: theta -> act(obs).  A policy builder like this one
+    (a module-level function, so it pickles) is what rollout and Evaluator take; the
+    baselines' Hist LSTM is another."""
+    layers = unflatten(theta, env.observation_space.shape[0], env.action_space.shape[0])
+    bound = env.action_space.high
+    return lambda obs: mlp(layers, obs, bound)
+
+
+def rollout(env, theta, seed=None, policy=mlp_policy):
     """One episode of the deterministic policy theta: (return, behaviour b(pi_theta)).
 
     seed: passed to env.reset, so an environment with a random initial state starts
-    every instance of a generation from the same state on whichever worker."""
-    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    layers = unflatten(theta, obs_dim, act_dim, hidden)
-    bound = env.action_space.high
+    every instance of a generation from the same state on whichever worker.
+    policy: the policy builder (default: the MLP), called once per episode."""
+    act = policy(theta, env)
     obs, _ = env.reset(seed=seed)
     total = 0.0
     while True:
-        obs, reward, terminated, truncated, _ = env.step(mlp(layers, obs, bound))
+        obs, reward, terminated, truncated, _ = env.step(act(obs))
         total += reward
         if terminated or truncated:
             return total, env.behaviour()
@@ -161,28 +169,26 @@ def _init_worker(make_env):
     _env = make_env()
 
 
-def _run_jobs(env, theta, task, sigma, seed, jobs):
-    """Evaluate jobs [(index, key or None)]: None is theta itself, a key a +-eps pair;
-    every episode starts from env.reset(seed=seed).
-
-    Returns [(index, [returns], [behaviours])] -- scalars and traces, never eps."""
+def _episodes(env, shared, job):
+    """One job of `Evaluator.evaluate`: job = (key or None, task); None evaluates theta
+    itself, a key the pair theta +- sigma eps.  Every episode starts from
+    env.reset(seed=seed).  Returns ([returns], [behaviours]) -- scalars and traces, never eps."""
+    theta, sigma, seed, policy = shared
+    key, task = job
     env.set_task(task)
-    out = []
-    for index, key in jobs:
-        if key is None:
-            r, b = rollout(env, theta, seed)
-            out.append((index, [r], [b]))
-        else:
-            eps = perturbation(key, theta.size)
-            r1, b1 = rollout(env, theta + sigma * eps, seed)
-            r2, b2 = rollout(env, theta - sigma * eps, seed)
-            out.append((index, [r1, r2], [b1, b2]))
-    return out
+    if key is None:
+        r, b = rollout(env, theta, seed, policy)
+        return [r], [b]
+    eps = perturbation(key, theta.size)
+    r1, b1 = rollout(env, theta + sigma * eps, seed, policy)
+    r2, b2 = rollout(env, theta - sigma * eps, seed, policy)
+    return [r1, r2], [b1, b2]
 
 
 def _run_chunk(args):
+    fn, shared, items = args
     start = time.perf_counter()
-    out = _run_jobs(_env, *args)
+    out = [fn(_env, shared, item) for item in items]
     return time.perf_counter() - start, out
 
 
@@ -195,11 +201,12 @@ class Evaluator:
     first share of the population while the pool evaluates the others, so the pool's
     round trip overlaps with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
     'forkserver'.  Use as a context manager so the pool never outlives the run.
-    busy_seconds: per evaluate call, the seconds its slowest worker spent evaluating
+    busy_seconds: per map (or evaluate) call, the seconds its slowest worker spent evaluating
     (rollouts and their perturbations), for benchmark.py."""
 
-    def __init__(self, make_env, workers=1, start_method=None):
+    def __init__(self, make_env, workers=1, start_method=None, policy=mlp_policy):
         self.workers = workers
+        self.policy = policy
         self.env = make_env()
         self.pool = None
         self.busy_seconds = []
@@ -213,23 +220,35 @@ class Evaluator:
             ctx = multiprocessing.get_context(start_method)
             self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
 
+    def map(self, fn, shared, items):
+        """[fn(env, shared, item) for item in items], item i on worker i mod N (worker 0 is
+        this process); results in item order.  fn: a module-level function (it pickles by
+        name); shared: sent once per worker, not once per item."""
+        n = min(self.workers, len(items)) if self.pool else 1
+        chunks = [(fn, shared, items[c::n]) for c in range(n)]
+        pending = self.pool.map_async(_run_chunk, chunks[1:]) if n > 1 else None
+        start = time.perf_counter()
+        mine = [fn(self.env, shared, item) for item in chunks[0][2]]      # this process's share
+        parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
+        self.busy_seconds.append(max(seconds for seconds, _ in parts))
+        out = [None] * len(items)
+        for c, (_, part) in enumerate(parts):
+            out[c::n] = part
+        return out
+
     def evaluate(self, theta, task, keys, sigma, seed=None):
         """theta (d,), keys: m/2 seed keys -> (r_theta, b_theta, f (m,), b (m, ...)).
 
         Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k; seed is the
-        env.reset seed of every episode."""
-        jobs = [(0, None)] + [(k + 1, key) for k, key in enumerate(keys)]
-        chunks = [(theta, task, sigma, seed, jobs[c::self.workers]) for c in range(self.workers)]
-        pending = self.pool.map_async(_run_chunk, chunks[1:]) if self.pool else None
-        start = time.perf_counter()
-        mine = _run_jobs(self.env, *chunks[0])                       # this process's share
-        parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
-        self.busy_seconds.append(max(seconds for seconds, _ in parts))
-        results = [r for _, part in parts for r in part]
-        results.sort(key=lambda item: item[0])
-        (_, [r_theta], [b_theta]), pairs = results[0], results[1:]
-        f = np.array([r for _, rs, _ in pairs for r in rs], dtype=float)
-        b = np.array([x for _, _, bs in pairs for x in bs])
+        env.reset seed of every episode.  task: one task for every episode, or a list of
+        m/2 + 1 tasks (theta's, then one per pair: pre-training over a distribution)."""
+        tasks = task if isinstance(task, list) else [task] * (len(keys) + 1)
+        if len(tasks) != len(keys) + 1:
+            raise ValueError(f"{len(tasks)} tasks for {len(keys)} pairs and theta")
+        results = self.map(_episodes, (theta, sigma, seed, self.policy), list(zip([None, *keys], tasks)))
+        ([r_theta], [b_theta]), pairs = results[0], results[1:]
+        f = np.array([r for rs, _ in pairs for r in rs], dtype=float)
+        b = np.array([x for _, bs in pairs for x in bs])
         return r_theta, b_theta, f, b
 
     def close(self):
@@ -251,6 +270,9 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
            weight_fn=None, progress=None, fitness="utility", monitor=None):
     """Run `generations` generations of (instance-weighted) NES from theta on `task`.
 
+    task: the task of every episode, or a callable task(g) -> a list of m/2 + 1 tasks for
+    generation g (theta's, then one per antithetic pair): NES over a distribution of
+    environments, as the baselines pre-train (the final evaluation uses task(generations)[0]).
     weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1 (plain NES, eq. (8)).
     seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)),
     and every episode of generation g starts from env.reset(seed=hash(seed_key + (g,))).
@@ -269,7 +291,8 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     for g in range(generations):
         keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
         reset_seed = _hash(tuple(seed_key) + (g,)) >> 32
-        r_theta, _, f, b = evaluator.evaluate(theta, task, keys, sigma, reset_seed)
+        tasks = task(g) if callable(task) else task
+        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma, reset_seed)
         bad = ~np.isfinite(f)
         if bad.any():
             warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
@@ -289,5 +312,6 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
         if progress is not None:
             progress(g, r_theta)
     reset_seed = _hash(tuple(seed_key) + (generations,)) >> 32
-    r_final, b_final, _, _ = evaluator.evaluate(theta, task, [], sigma, reset_seed)
+    final = task(generations)[:1] if callable(task) else task
+    r_final, b_final, _, _ = evaluator.evaluate(theta, final, [], sigma, reset_seed)
     return theta, returns, b_final

@@ -170,3 +170,28 @@ def test_monitor_sees_the_gradient_that_moves_theta():
     assert not np.allclose(info["grad"], info["grad_plain"])      # the weights changed it
     np.testing.assert_array_equal(info["u"], nes.rank_utility(info["f"]))
     assert info["b"].shape == (8, 100, 2)
+
+
+def _square_plus_x(env, shared, item):            # module level: it pickles by name
+    return item * item + shared
+
+
+def test_map_keeps_item_order_on_any_worker_count():
+    for workers in (1, 2, 3):
+        with nes.Evaluator(envs_nav.GoalNav, workers) as ev:
+            assert ev.map(_square_plus_x, 10, list(range(7))) == [k * k + 10 for k in range(7)]
+            assert ev.map(_square_plus_x, 0, [3]) == [9]
+
+
+def test_one_task_per_pair_equals_evaluating_each_pair_on_its_own_task():
+    theta = nes.init_theta(2, 2, np.random.default_rng(0))
+    keys = [(0, 9, k) for k in range(3)]
+    tasks = [np.array([0.1 * k, -0.2]) for k in range(4)]
+    with nes.Evaluator(envs_nav.GoalNav, 2) as ev:
+        r_theta, _, f, _ = ev.evaluate(theta, tasks, keys, 0.05, 0)
+        assert r_theta == ev.evaluate(theta, tasks[0], [], 0.05, 0)[0]
+        for k, key in enumerate(keys):
+            np.testing.assert_array_equal(f[2 * k:2 * k + 2], ev.evaluate(theta, tasks[k + 1], [key], 0.05, 0)[2])
+        assert len(set(f[::2])) == 3                   # the tasks differ, so do the returns
+        with pytest.raises(ValueError, match="4 tasks for 2 pairs"):
+            ev.evaluate(theta, tasks, keys[:2], 0.05, 0)
