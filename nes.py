@@ -110,6 +110,11 @@ def _hash(key):
     return h
 
 
+def reset_seed(seed_key, g):
+    """The env.reset seed of every episode of generation g of a run keyed by seed_key."""
+    return _hash(tuple(seed_key) + (g,)) >> 32
+
+
 def perturbation(key, d):
     """Algorithm 1: eps ~ N(0, I_d), rebuilt on any process from its integer seed `key`.
 
@@ -290,9 +295,8 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     returns = []
     for g in range(generations):
         keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
-        reset_seed = _hash(tuple(seed_key) + (g,)) >> 32
         tasks = task(g) if callable(task) else task
-        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma, reset_seed)
+        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma, reset_seed(seed_key, g))
         bad = ~np.isfinite(f)
         if bad.any():
             warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
@@ -311,7 +315,6 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
         returns.append(float(r_theta))
         if progress is not None:
             progress(g, r_theta)
-    reset_seed = _hash(tuple(seed_key) + (generations,)) >> 32
     final = task(generations)[:1] if callable(task) else task
-    r_final, b_final, _, _ = evaluator.evaluate(theta, final, [], sigma, reset_seed)
+    r_final, b_final, _, _ = evaluator.evaluate(theta, final, [], sigma, reset_seed(seed_key, generations))
     return theta, returns, b_final
