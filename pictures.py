@@ -260,11 +260,11 @@ def snapshot_generations(generations, given=None):
     return sorted({min(max(int(g), 0), generations) for g in gs})
 
 
-def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generation=0, log=None):
+def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations=(0,), log=None):
     """Run `experiment` and save every picture; returns the saved paths."""
     snaps = snapshot_generations(cfg.generations, snapshots)
-    pop_g = min(population_generation, cfg.generations - 1)
-    res = experiment(cfg, metrics, set(snaps) | {pop_g}, log=log)
+    pop_gs = sorted({min(max(g, 0), cfg.generations - 1) for g in population_generations})
+    res = experiment(cfg, metrics, set(snaps) | set(pop_gs), log=log)
     env, tasks, b_star = res["env"], res["tasks"], res["b_star"]
     robot = cfg.case in run.ROBOTS
     name = cfg.case if robot else f"case{cfg.case}"
@@ -279,11 +279,12 @@ def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generation=
         else:
             fig, _ = map_figure(env, tasks, b_star, b, metric)
             saved.append(save(fig, path(f"map_{metric}")))
-    pop = res["runs"][metrics[0]]["populations"][pop_g]
-    w = population_weights(cfg, b_star, pop_g, pop["f"], pop["b"])
-    fig, _ = population_figure(env, tasks[1], b_star, pop_g, pop["b"], w,
-                               dt=getattr(env, "dt", None), v_goal=tasks[1][0])
-    saved.append(save(fig, path(f"population_gen{pop_g}_{metrics[0]}")))
+    for g in pop_gs:            # the population of the first metric's run at generation g
+        pop = res["runs"][metrics[0]]["populations"][g]
+        w = population_weights(cfg, b_star, g, pop["f"], pop["b"])
+        fig, _ = population_figure(env, tasks[1], b_star, g, pop["b"], w,
+                                   dt=getattr(env, "dt", None), v_goal=tasks[1][0])
+        saved.append(save(fig, path(f"population_gen{g}_{metrics[0]}")))
     rows = {m: r["rows"] for m, r in res["runs"].items()}
     title = f"{run.case_name(cfg.case)}, seed {cfg.seed}: weight telemetry"
     saved.append(save(telemetry_figure(rows, title)[0], path("telemetry")))
@@ -299,7 +300,8 @@ def main(argv=None):
     parser.add_argument("--metrics", nargs="+", default=["n", "qu", "mix"], choices=list(LABELS))
     parser.add_argument("--save", default=os.path.join("runs", "pictures"), help="PNG directory")
     parser.add_argument("--snapshots", nargs="+", type=int, help="generations on the maps")
-    parser.add_argument("--population-generation", type=int, default=0)
+    parser.add_argument("--population-generations", nargs="+", type=int, default=[0],
+                        help="generations whose population is drawn (of the first metric's run)")
     args, rest = parser.parse_known_args(argv)
     if "-h" in rest or "--help" in rest:
         parser.print_help()
@@ -307,7 +309,7 @@ def main(argv=None):
     cfg = run.parse_config(rest)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     saved = make_pictures(cfg, args.metrics, args.save, args.snapshots,
-                          args.population_generation, log)
+                          args.population_generations, log)
     print("saved:", *saved, sep="\n  ")
     return 0
 
