@@ -67,16 +67,18 @@ def new_tasks(cfg, env):
     return [env.original_task(rng), env.sample_task(rng)]
 
 
-def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(), weight_fn=None):
+def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
+          make_weight_fn=weights.make_weight_fn):
     """run.adapt for change 1 (same seed key, so the same run), watched by a monitor.
 
-    weight_fn: overrides weights.make_weight_fn's (for exercises).  Returns dict(returns,
-    rows: one telemetry dict a generation, thetas: {g: theta before update g} plus the
-    final theta under g = generations, populations: {g: dict(f, b)} at the snapshots)."""
+    make_weight_fn(metric, b_star, sched) -> weight_fn (exercises pass their own).
+    Returns dict(returns, rows: one telemetry dict a generation, thetas: {g: theta before
+    update g} plus the final theta under g = generations, populations: {g: dict(f, b)}
+    at the snapshots)."""
     if metric not in LABELS:
         raise ValueError(f"pictures adapt from theta*: metric must be one of {list(LABELS)}")
     sched = run.Schedule(cfg)
-    weight_fn = weight_fn or weights.make_weight_fn(metric, b_star, sched)
+    weight_fn = make_weight_fn(metric, b_star, sched)
     out = dict(rows=[], thetas={}, populations={})
 
     def monitor(g, info):
@@ -92,7 +94,8 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(), weight_fn=No
     return out
 
 
-def experiment(cfg, metrics, snapshots=(), make_env=None, weight_fns=None, log=None):
+def experiment(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights.make_weight_fn,
+               log=None):
     """Pre-train theta* in M_1 and adapt it to M_2 with each metric (workers: cfg.workers).
 
     Returns dict(tasks, theta_star, b_star, runs={metric: adapt's dict})."""
@@ -104,8 +107,8 @@ def experiment(cfg, metrics, snapshots=(), make_env=None, weight_fns=None, log=N
         theta_star, b_star, _ = run.pretrained(cfg, evaluator, cfg.tasks[0], log)
         res.update(theta_star=theta_star, b_star=b_star, env=evaluator.env)
         for metric in metrics:
-            wf = (weight_fns or {}).get(metric)
-            res["runs"][metric] = adapt(cfg, evaluator, metric, theta_star, b_star, snapshots, wf)
+            res["runs"][metric] = adapt(cfg, evaluator, metric, theta_star, b_star, snapshots,
+                                        make_weight_fn)
             log(f"{LABELS[metric]}: average return {np.mean(res['runs'][metric]['returns']):.2f}")
     return res
 
@@ -246,6 +249,7 @@ def xpos_figure(dt, v_goals, b_star, offsets, metric, robot):
 
 def save(fig, path):
     """PNG, atomically; closes the figure.  Returns path."""
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     tmp = f"{path}.tmp{os.getpid()}.png"
     fig.savefig(tmp, dpi=110)
     _plt().close(fig)
@@ -260,35 +264,44 @@ def snapshot_generations(generations, given=None):
     return sorted({min(max(int(g), 0), generations) for g in gs})
 
 
+def picture_path(cfg, save_dir, what):
+    name = cfg.case if cfg.case in run.ROBOTS else f"case{cfg.case}"
+    return os.path.join(save_dir, f"{name}_{what}_seed{cfg.seed}.png")
+
+
+def save_trajectories(cfg, res, save_dir, snaps, tag=""):
+    """The map (navigation) or x-position (robots) picture of each run of `experiment`,
+    at the generations `snaps` (which must have been its snapshots)."""
+    env, tasks, b_star = res["env"], res["tasks"], res["b_star"]
+    saved = []
+    for metric, r in res["runs"].items():
+        b = {g: behaviour_of(env, r["thetas"][g], tasks[1]) for g in snaps}
+        if cfg.case in run.ROBOTS:
+            fig, _ = xpos_figure(env.dt, [tasks[0][0], tasks[1][0]], b_star, b, metric, cfg.case)
+            saved.append(save(fig, picture_path(cfg, save_dir, f"xpos_{metric}{tag}")))
+        else:
+            fig, _ = map_figure(env, tasks, b_star, b, metric)
+            saved.append(save(fig, picture_path(cfg, save_dir, f"map_{metric}{tag}")))
+    return saved
+
+
 def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations=(0,), log=None):
     """Run `experiment` and save every picture; returns the saved paths."""
     snaps = snapshot_generations(cfg.generations, snapshots)
     pop_gs = sorted({min(max(g, 0), cfg.generations - 1) for g in population_generations})
     res = experiment(cfg, metrics, set(snaps) | set(pop_gs), log=log)
     env, tasks, b_star = res["env"], res["tasks"], res["b_star"]
-    robot = cfg.case in run.ROBOTS
-    name = cfg.case if robot else f"case{cfg.case}"
-    os.makedirs(save_dir, exist_ok=True)
-    path = lambda what: os.path.join(save_dir, f"{name}_{what}_seed{cfg.seed}.png")
-    saved = []
-    for metric, r in res["runs"].items():
-        b = {g: behaviour_of(env, r["thetas"][g], tasks[1]) for g in snaps}
-        if robot:
-            fig, _ = xpos_figure(env.dt, [tasks[0][0], tasks[1][0]], b_star, b, metric, cfg.case)
-            saved.append(save(fig, path(f"xpos_{metric}")))
-        else:
-            fig, _ = map_figure(env, tasks, b_star, b, metric)
-            saved.append(save(fig, path(f"map_{metric}")))
+    saved = save_trajectories(cfg, res, save_dir, snaps)
     for g in pop_gs:            # the population of the first metric's run at generation g
         pop = res["runs"][metrics[0]]["populations"][g]
         w = population_weights(cfg, b_star, g, pop["f"], pop["b"])
         fig, _ = population_figure(env, tasks[1], b_star, g, pop["b"], w,
                                    dt=getattr(env, "dt", None), v_goal=tasks[1][0])
-        saved.append(save(fig, path(f"population_gen{g}_{metrics[0]}")))
+        saved.append(save(fig, picture_path(cfg, save_dir, f"population_gen{g}_{metrics[0]}")))
     rows = {m: r["rows"] for m, r in res["runs"].items()}
     title = f"{run.case_name(cfg.case)}, seed {cfg.seed}: weight telemetry"
-    saved.append(save(telemetry_figure(rows, title)[0], path("telemetry")))
-    run.write_json(path("telemetry")[:-4] + ".json", dict(
+    saved.append(save(telemetry_figure(rows, title)[0], picture_path(cfg, save_dir, "telemetry")))
+    run.write_json(picture_path(cfg, save_dir, "telemetry")[:-4] + ".json", dict(
         case=cfg.case, seed=cfg.seed, tasks=[t.tolist() for t in tasks], rows=rows,
         average_return={m: float(np.mean(r["returns"])) for m, r in res["runs"].items()}))
     return saved
