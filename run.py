@@ -22,6 +22,7 @@ from typing import Optional
 
 import numpy as np
 
+import baselines
 import envs_nav
 import nes
 import weights
@@ -44,13 +45,22 @@ CASE_DEFAULTS = {
 }
 ROBOTS = ("swimmer", "hopper", "halfcheetah")
 METRIC_NAMES = {"fs": "FS", "ca": "CA", "n": "IW-IES-N", "qu": "IW-IES-Qu", "mix": "IW-IES-Mix"}
-PAPER = {  # average return over the adaptation generations: Tables IV, VI and VII
-    "1": dict(fs=-49.12, ca=-37.94, n=-23.53, qu=-9.34, mix=-8.65),
-    "2": dict(fs=-79.53, ca=-78.48, n=-38.59, qu=-78.50, mix=-31.43),
-    "3": dict(fs=-42.91, ca=-39.67, n=-29.97, qu=-9.70, mix=-8.85),
-    "swimmer": dict(fs=-17.48, ca=15.41, n=17.63, qu=21.14, mix=21.78),
-    "hopper": dict(fs=-8.64, ca=48.35, n=53.19, qu=68.81, mix=70.95),
-    "halfcheetah": dict(fs=-70.12, ca=3.57, n=15.31, qu=29.19, mix=32.48)}
+METHOD_NAMES = {**{m.name: m.label for m in baselines.METHODS.values()}, **METRIC_NAMES}
+PAPER = {  # average return over the adaptation generations: Tables II, IV, VI and VII
+    "1": dict(fs=-49.12, ca=-37.94, n=-23.53, qu=-9.34, mix=-8.65,
+              robust=-16.99, **{"so-cma": -25.99, "hist": -17.22, "es-maml": -15.69}),
+    "2": dict(fs=-79.53, ca=-78.48, n=-38.59, qu=-78.50, mix=-31.43,
+              robust=-79.59, **{"so-cma": -79.79, "hist": -79.55, "es-maml": -79.90}),
+    "3": dict(fs=-42.91, ca=-39.67, n=-29.97, qu=-9.70, mix=-8.85,
+              robust=-21.42, **{"so-cma": -17.71, "hist": -31.65, "es-maml": -23.46}),
+    "swimmer": dict(fs=-17.48, ca=15.41, n=17.63, qu=21.14, mix=21.78,
+                    robust=8.22, **{"so-cma": 8.55, "hist": 12.75, "es-maml": 6.62}),
+    "hopper": dict(fs=-8.64, ca=48.35, n=53.19, qu=68.81, mix=70.95,
+                   robust=40.74, **{"so-cma": 36.64, "hist": 48.89, "es-maml": 46.57}),
+    "halfcheetah": dict(fs=-70.12, ca=3.57, n=15.31, qu=29.19, mix=32.48,
+                        robust=6.56, **{"so-cma": -9.49, "hist": -10.63, "es-maml": -4.13}),
+    # Table III: Case I with discrepancy (IW-IES is its -Mix)
+    "1-disc": dict(mix=-11.57, robust=-42.38, **{"so-cma": -51.67, "hist": -38.05, "es-maml": -53.49})}
 
 
 def per_case(help):
@@ -67,8 +77,14 @@ class Config:
     case: str = arg("1", "navigation: 1 = goal moves, 2 = obstacle moves, 3 = puddles and "
                     "goal move; locomotion at a goal velocity: swimmer, hopper, halfcheetah",
                     choices=list(CASE_DEFAULTS))
-    metric: str = arg("qu", "fs, ca, n, qu, mix, or all five on one theta*",
-                      choices=[*weights.METRICS, "all"])
+    metric: Optional[str] = arg(None, "fs, ca, n, qu, mix, all five on one theta*, or none "
+                                "(default: qu, or none when --baseline is given)",
+                                choices=[*weights.METRICS, "all", "none"])
+    baseline: Optional[str] = arg(None, "also (or, without --metric, only) run a baseline of "
+                                  "Tables II, III, VI, VII: robust, so-cma, hist, es-maml, or all",
+                                  choices=[*baselines.BASELINES, "all"])
+    discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
+                            "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
     env_seed: Optional[int] = arg(None, "seed of the environment sequence (default: --seed)")
     changes: int = arg(1, "K environment changes M_1 -> ... -> M_{K+1}")
@@ -126,6 +142,8 @@ def parse_config(argv=None):
             parser.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"],
                                 choices=f.metadata.get("choices"))
     cfg = Config(**vars(parser.parse_args(argv)))
+    if cfg.metric is None:
+        cfg.metric = "qu" if cfg.baseline is None else "none"
     for name, value in CASE_DEFAULTS[cfg.case].items():
         if getattr(cfg, name) is None:
             setattr(cfg, name, value)
@@ -159,6 +177,10 @@ def validate(cfg):
         v = getattr(cfg, name)
         if v is not None and not (math.isfinite(v) and v >= 0):
             fail(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+    if cfg.discrepancy and cfg.case != "1":
+        fail(f"--discrepancy is the Case I study of Table III, not case {cfg.case}")
+    if cfg.metric == "none" and cfg.baseline is None:
+        fail("--metric none runs nothing without --baseline")
     if cfg.log_every is not None and cfg.log_every < 1:
         fail(f"--log-every must be a positive integer, got {cfg.log_every}")
 
@@ -185,6 +207,25 @@ def finite_or_none(xs):
     return [float(x) if math.isfinite(x) else None for x in xs]
 
 
+def cached(cfg, name, key, compute, log, what):
+    """compute() -> {name: array}, saved as CACHE/{name}-case{case}-{digest}.npz where the
+    digest hashes `key` (everything the arrays depend on); loaded instead when present
+    (and `what` is logged as loaded)."""
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    cache = cfg.cache or os.path.join(cfg.out, "cache")
+    path = os.path.join(cache, f"{name}-case{cfg.case}-{digest}.npz")
+    if os.path.exists(path):
+        with np.load(path) as z:
+            log(f"{what} loaded from {path}")
+            return {k: z[k] for k in z.files if k != "key"}
+    arrays = compute()
+    os.makedirs(cache, exist_ok=True)
+    tmp = f"{path}.tmp{os.getpid()}.npz"
+    np.savez(tmp, **arrays, key=json.dumps(key))
+    os.replace(tmp, path)
+    return arrays
+
+
 def pretrained(cfg, evaluator, task, log):
     """theta*_1 and b(pi_theta*_1) by plain NES in M_1, cached by everything they depend on."""
     key = dict(case=cfg.case, task=[float(x) for x in task], seed=cfg.seed, pop=cfg.pop,
@@ -192,25 +233,18 @@ def pretrained(cfg, evaluator, task, log):
                lr=cfg.pretrain_lr, hidden=list(nes.HIDDEN), version=2)
     if cfg.fitness != "utility":
         key["fitness"] = cfg.fitness
-    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-    cache = cfg.cache or os.path.join(cfg.out, "cache")
-    path = os.path.join(cache, f"pretrain-case{cfg.case}-{digest}.npz")
-    if os.path.exists(path):
-        with np.load(path) as z:
-            log(f"pre-trained theta* loaded from {path}")
-            return z["theta"], z["behaviour"], z["returns"].tolist()
-    env = evaluator.env
-    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
-                           np.random.default_rng([cfg.seed, 3]))
-    theta, returns, b = nes.evolve(evaluator, theta, task, cfg.pretrain_generations,
-                                   cfg.pretrain_lr, cfg.sigma, cfg.pop, (cfg.seed, 0, 0),
-                                   progress=progress(cfg, "pre-train", cfg.pretrain_generations, log),
-                                   fitness=cfg.fitness)
-    os.makedirs(cache, exist_ok=True)
-    tmp = f"{path}.tmp{os.getpid()}.npz"
-    np.savez(tmp, theta=theta, behaviour=b, returns=np.array(returns), key=json.dumps(key))
-    os.replace(tmp, path)
-    return theta, b, returns
+
+    def compute():
+        env = evaluator.env
+        theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                               np.random.default_rng([cfg.seed, 3]))
+        theta, returns, b = nes.evolve(evaluator, theta, task, cfg.pretrain_generations,
+                                       cfg.pretrain_lr, cfg.sigma, cfg.pop, (cfg.seed, 0, 0),
+                                       progress=progress(cfg, "pre-train", cfg.pretrain_generations, log),
+                                       fitness=cfg.fitness)
+        return dict(theta=theta, behaviour=b, returns=np.array(returns))
+    z = cached(cfg, "pretrain", key, compute, log, "pre-trained theta*")
+    return z["theta"], z["behaviour"], z["returns"].tolist()
 
 
 def progress(cfg, label, generations, log):
@@ -254,6 +288,9 @@ def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
 
 
 def case_name(case):
+    """'Case 1', 'Hopper', ...; '1-disc' (a results file's Table III column) is 'Case 1, discrepancy'."""
+    if case.endswith("-disc"):
+        return case_name(case[:-5]) + ", discrepancy"
     return case.capitalize() if case in ROBOTS else f"Case {case}"
 
 
@@ -265,11 +302,11 @@ def plot_curves(path, cfg, curves):
     fig, ax = plt.subplots(figsize=(7, 4))
     for metric, runs in curves.items():
         y = np.concatenate(runs)
-        ax.plot(np.arange(1, len(y) + 1), y, label=METRIC_NAMES[metric], lw=1.2)
+        ax.plot(np.arange(1, len(y) + 1), y, label=METHOD_NAMES[metric], lw=1.2)
     for k in range(1, cfg.changes):
         ax.axvline(k * cfg.generations + 0.5, color="grey", ls=":", lw=0.8)
     ax.set(xlabel="generation" + (" (environment changes at dotted lines)" if cfg.changes > 1 else ""),
-           ylabel="return of theta", title=f"{case_name(cfg.case)}, seed {cfg.seed}")
+           ylabel="return of theta", title=f"{case_name(tag(cfg))}, seed {cfg.seed}")
     ax.legend()
     fig.tight_layout()
     tmp = f"{path}.tmp{os.getpid()}.png"
@@ -286,50 +323,98 @@ def env_factory(case, horizon):
     return functools.partial(envs_nav.make, int(case), horizon)
 
 
-def run(cfg, log=print):
-    """The whole experiment for one configuration; returns {metric: [avg per change]}."""
-    make_env = env_factory(cfg.case, cfg.horizon)
-    env = make_env()
+def draw_tasks(cfg, env):
+    """[task of M_1, ..., task of M_{K+1}] from --env-seed (default --seed)."""
     rng = np.random.default_rng([cfg.seed if cfg.env_seed is None else cfg.env_seed, 4])
-    cfg.tasks = [env.original_task(rng)] + [env.sample_task(rng) for _ in range(cfg.changes)]
-    metrics = weights.METRICS if cfg.metric == "all" else (cfg.metric,)
+    if cfg.discrepancy:
+        return baselines.discrepancy_tasks(rng, cfg.changes)
+    return [env.original_task(rng)] + [env.sample_task(rng) for _ in range(cfg.changes)]
+
+
+def tag(cfg):
+    """The case as the results files name it: '1', ..., or '1-disc' for Table III."""
+    return cfg.case + ("-disc" if cfg.discrepancy else "")
+
+
+def run_baseline(cfg, method, make_env, record, log):
+    """A baseline of baselines.py: its universal policy, pre-trained over the distribution
+    for --generations at --pretrain-lr (cached), is transferred to each new environment
+    M_2, ..., M_{K+1} in turn (every change starts again from the universal policy), with
+    --generations at --lr, the same noise keys as IW-IES's adaptation."""
+    stream = (cfg.seed, 10 + baselines.BASELINES.index(method.name), 0)
+    with nes.Evaluator(method.env_factory(make_env), cfg.workers, cfg.start_method,
+                       policy=method.policy) as ev:
+        def compute():
+            theta = method.init_theta(ev.env, np.random.default_rng(list(stream)))
+            sampler = baselines.train_sampler(cfg.case, ev.env, cfg.discrepancy)
+            theta, returns = method.pretrain(ev, theta, baselines.task_stream(sampler, cfg.pop, stream),
+                                             cfg, stream, progress(cfg, f"{method.label} pre-train",
+                                                                   cfg.generations, log))
+            return dict(theta=theta, returns=np.array(returns))
+        key = dict(baseline=method.name, case=cfg.case, discrepancy=cfg.discrepancy, seed=cfg.seed,
+                   pop=cfg.pop, sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.generations,
+                   lr=cfg.pretrain_lr, version=1)
+        theta_u = cached(cfg, f"universal-{method.name}", key, compute, log,
+                         f"{method.label}'s universal policy")["theta"]
+        for k in range(1, cfg.changes + 1):
+            start = time.perf_counter()
+            label = f"{method.label} change {k}/{cfg.changes}"
+            returns = method.transfer(ev, theta_u, cfg.tasks[k], cfg, (cfg.seed, 1, k),
+                                      progress(cfg, label, cfg.generations, log))
+            record(method.name, k, returns, time.perf_counter() - start, {})
+
+
+def run(cfg, log=print):
+    """The whole experiment for one configuration; returns {method: [avg per change]}."""
+    make_env = env_factory(cfg.case, cfg.horizon)
+    cfg.tasks = draw_tasks(cfg, make_env())
+    metrics = {"all": weights.METRICS, "none": ()}.get(cfg.metric, (cfg.metric,))
+    methods = {"all": baselines.BASELINES, None: ()}.get(cfg.baseline, (cfg.baseline,))
     os.makedirs(cfg.out, exist_ok=True)
     saved, curves, table = [], {}, {}
-    with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
-        theta_star, b_star, _ = pretrained(cfg, evaluator, cfg.tasks[0], log)
-        for metric in metrics:
-            theta, b = theta_star, b_star
-            for k in range(1, cfg.changes + 1):
-                start = time.perf_counter()
-                theta, returns, b, stats = adapt(cfg, evaluator, metric, theta, b, k, log)
-                seconds = time.perf_counter() - start
-                avg = float(np.mean(returns))
-                curves.setdefault(metric, []).append(np.array(returns))
-                table.setdefault(metric, []).append(avg)
-                path = os.path.join(cfg.out, f"case{cfg.case}_{metric}_change{k}_seed{cfg.seed}.json")
-                config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
-                write_json(path, dict(case=cfg.case, metric=metric, seed=cfg.seed, change=k,
-                                      config=config, tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()],
-                                      returns=finite_or_none(returns), average_return=avg,
-                                      final_return=finite_or_none(returns[-1:])[0],
-                                      seconds=seconds, population=stats))
-                saved.append(path)
-    png = os.path.join(cfg.out, f"case{cfg.case}_{cfg.metric}_seed{cfg.seed}.png")
+    config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
+
+    def record(method, k, returns, seconds, stats):
+        avg = float(np.mean(returns))
+        curves.setdefault(method, []).append(np.array(returns))
+        table.setdefault(method, []).append(avg)
+        path = os.path.join(cfg.out, f"case{tag(cfg)}_{method}_change{k}_seed{cfg.seed}.json")
+        write_json(path, dict(case=cfg.case, metric=method, seed=cfg.seed, change=k,
+                              discrepancy=cfg.discrepancy, config=config,
+                              tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()],
+                              returns=finite_or_none(returns), average_return=avg,
+                              final_return=finite_or_none(returns[-1:])[0],
+                              seconds=seconds, population=stats))
+        saved.append(path)
+
+    if metrics:
+        with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
+            theta_star, b_star, _ = pretrained(cfg, evaluator, cfg.tasks[0], log)
+            for metric in metrics:
+                theta, b = theta_star, b_star
+                for k in range(1, cfg.changes + 1):
+                    start = time.perf_counter()
+                    theta, returns, b, stats = adapt(cfg, evaluator, metric, theta, b, k, log)
+                    record(metric, k, returns, time.perf_counter() - start, stats)
+    for name in methods:
+        run_baseline(cfg, baselines.METHODS[name], make_env, record, log)
+    label = "+".join(x for x in (cfg.metric, cfg.baseline) if x not in (None, "none"))
+    png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
     plot_curves(png, cfg, curves)
     saved.append(png)
     return table, saved
 
 
 def print_table(cfg, table):
-    """Average return over the adaptation generations, per metric and change (Table IV)."""
-    paper = PAPER.get(cfg.case, {})
+    """Average return over the adaptation generations, per method and change (Tables II-VII)."""
+    paper = PAPER.get(tag(cfg), {})
     head = " | ".join(f"change {k}" for k in range(1, cfg.changes + 1))
     print(f"\nAverage return over {cfg.generations} adaptation generations, "
-          f"{case_name(cfg.case)}, seed {cfg.seed}")
+          f"{case_name(tag(cfg))}, seed {cfg.seed}")
     print(f"{'method':<11} | {head} | mean     | paper")
-    for metric, avgs in table.items():
+    for method, avgs in table.items():
         cells = " | ".join(f"{a:8.2f}" for a in avgs)
-        print(f"{METRIC_NAMES[metric]:<11} | {cells} | {np.mean(avgs):8.2f} | {paper.get(metric, float('nan')):6.2f}")
+        print(f"{METHOD_NAMES[method]:<11} | {cells} | {np.mean(avgs):8.2f} | {paper.get(method, float('nan')):6.2f}")
 
 
 def main(argv=None):

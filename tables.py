@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from run import METRIC_NAMES, PAPER, case_name
+from run import METHOD_NAMES, PAPER, case_name
 
 
 def mean_se(xs):
@@ -58,16 +58,21 @@ def runs(directories, level=ESCAPED):
                       f"{np.median(p['max_weight'][:50]):.2f}") if p else "- | -"
             lines.append(f"| {os.path.relpath(path, d)} | {rets[0]:.2f} | {r['average_return']:.2f} | "
                          f"{r['final_return']:.2f} | {g or '-'} | {spread} |")
-            summary.setdefault((d, r["case"], r["metric"]), []).append((rets[0], r["final_return"], g))
+            summary.setdefault((d, case_key(r), r["metric"]), []).append((rets[0], r["final_return"], g))
     lines += ["", f"| results | method | runs | first | final | runs above {level:g} | median first gen above |",
               "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
-    order = list(METRIC_NAMES)
+    order = list(METHOD_NAMES)
     for (d, case, metric), xs in sorted(summary.items(), key=lambda kv: (kv[0][:2], order.index(kv[0][2]))):
         first, final, gens = zip(*xs)
         hit = [g for g in gens if g]
-        lines.append(f"| {d} | {METRIC_NAMES[metric]} | {len(xs)} | {np.mean(first):.2f} | "
+        lines.append(f"| {d} | {METHOD_NAMES[metric]} | {len(xs)} | {np.mean(first):.2f} | "
                      f"{np.mean(final):.2f} | {len(hit)} | {np.median(hit) if hit else '-'} |")
     return "\n".join(lines)
+
+
+def case_key(r):
+    """A results file's table column: its case, or '1-disc' for the discrepancy study."""
+    return r["case"] + ("-disc" if r.get("discrepancy") else "")
 
 
 def collect(directory):
@@ -76,7 +81,7 @@ def collect(directory):
     for path in files(directory):
         with open(path) as fh:
             r = json.load(fh)
-        cells.setdefault((r["case"], r["metric"]), []).append(r["average_return"])
+        cells.setdefault((case_key(r), r["metric"]), []).append(r["average_return"])
     return cells
 
 
@@ -87,7 +92,7 @@ def markdown(directories):
         for case in sorted({c for c, _ in cells}):
             head += [f"{case_name(case)} ({os.path.basename(os.path.normpath(d))})", "paper"]
             rule += ["---:", "---:"]
-    for metric, name in METRIC_NAMES.items():
+    for metric, name in METHOD_NAMES.items():
         row = [name]
         for d, cells in columns:
             for case in sorted({c for c, _ in cells}):

@@ -27,6 +27,7 @@ def load(out, case, metric, change=1, seed=0):
     ["--rho-q", "-1"], ["--lr", "0"], ["--generations", "0"], ["--workers", "0"],
     ["--horizon", "0"], ["--changes", "0"], ["--decay-n", "1.5"], ["--delta-rho-q", "-1"],
     ["--sigma", "abc"], ["--no-such-flag"], ["--seed", "-1"], ["--env-seed", "-3"],
+    ["--baseline", "ppo"], ["--case", "2", "--discrepancy"], ["--metric", "none"],
 ])
 def test_bad_input_one_line_and_exit_2(args, tmp_path):
     p = cli(*args, "--out", str(tmp_path), timeout=30)
@@ -94,3 +95,44 @@ def test_ctrl_c_stops_cleanly_leaving_no_worker(tmp_path):
     time.sleep(0.5)
     left = subprocess.run(["pgrep", "-f", out], capture_output=True, text=True).stdout
     assert left == ""
+
+
+BASELINE_TINY = ["--generations", "3", "--pop", "4", "--quiet"]
+
+
+@pytest.mark.parametrize("case", ["1", "2", "3"])
+def test_every_baseline_end_to_end_beside_iw_ies(case, tmp_path):
+    out = str(tmp_path)
+    p = cli("--case", case, "--baseline", "all", "--metric", "mix", "--pretrain-generations", "3",
+            *BASELINE_TINY, "--out", out)
+    assert p.returncode == 0, p.stderr
+    for name, label in [("robust", "Robust"), ("so-cma", "SO-CMA"), ("hist", "Hist"),
+                        ("es-maml", "ES-MAML"), ("mix", "IW-IES-Mix")]:
+        r = load(out, case, name)
+        assert r["metric"] == name and len(r["returns"]) == 3 and label in p.stdout
+        assert r["tasks"] == load(out, case, "mix")["tasks"]       # the same new environment
+    assert os.path.getsize(os.path.join(out, f"case{case}_mix+all_seed0.png")) > 1000
+
+
+def test_baselines_same_returns_on_any_worker_count_and_cached_universal_policy(tmp_path):
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    args = ["--case", "1", "--baseline", "all", *BASELINE_TINY]
+    assert cli(*args, "--workers", "1", "--out", a).returncode == 0
+    assert cli(*args, "--workers", "2", "--out", b).returncode == 0
+    for name in ("robust", "so-cma", "hist", "es-maml"):
+        assert load(a, 1, name)["returns"] == load(b, 1, name)["returns"]
+    assert not os.path.exists(os.path.join(a, "case1_qu_change1_seed0.json"))   # baselines only
+    p = cli(*args[:-1], "--baseline", "hist", "--out", a)
+    assert "Hist's universal policy loaded" in p.stdout and "pre-train" not in p.stdout
+
+
+def test_discrepancy_trains_first_quadrant_and_tests_third(tmp_path):
+    out = str(tmp_path)
+    p = cli("--case", "1", "--discrepancy", "--baseline", "robust", "--metric", "mix", "--changes",
+            "2", "--pretrain-generations", "3", *BASELINE_TINY, "--out", out)
+    assert p.returncode == 0, p.stderr
+    for name in ("robust", "mix"):
+        r = load(out, "1-disc", name, change=2)
+        assert r["discrepancy"] and min(r["tasks"][1]) >= -0.5 and max(r["tasks"][1]) <= 0
+    assert min(load(out, "1-disc", "mix")["tasks"][0]) >= 0                # M_1: first quadrant
+    assert "-42.38" in p.stdout                                            # Table III's Robust
