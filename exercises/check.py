@@ -125,7 +125,7 @@ def check_4(ans):
     expect(set(ans.LARGEST) == set(computed), f"LARGEST needs the keys {sorted(computed)}")
     expect(None not in ans.LARGEST.values(), "fill in every prediction in LARGEST (0, 1 or 2)")
     wrong = [k for k, w in computed.items() if ans.LARGEST[k] != int(np.argmax(w))]
-    expect(not wrong, f"{len(wrong)} of the 4 predictions in LARGEST are wrong; compute the four "
+    expect(not wrong, f"LARGEST: {len(wrong)} of the 4 predictions wrong; compute the four "
            "weight vectors with weights.py and look again")
     rng = np.random.default_rng(2)                           # raise w_j and see where grad moves
     eps, f = rng.normal(size=(16, 50)), -rng.uniform(10, 100, 16)
@@ -139,7 +139,7 @@ def check_4(ans):
     expect(set(ans.RAISING_W) == set(moved) and all(v in ("towards", "away") for v in ans.RAISING_W.values()),
            'RAISING_W needs raw_return and rank_utility, each "towards" or "away"')
     wrong = [k for k in moved if ans.RAISING_W[k] != moved[k]]
-    expect(not wrong, f"{len(wrong)} of the 2 answers in RAISING_W are wrong; look at the sign of "
+    expect(not wrong, f"RAISING_W: {len(wrong)} of the 2 answers wrong; look at the sign of "
            "w_j f_j in eq. (13)")
 
 
