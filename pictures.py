@@ -184,6 +184,9 @@ def population_figure(env, task, b_star, g, b, w_by_metric, dt=None, v_goal=None
             ax.plot(*b_star.T, "b--", lw=1)
             for i in order:
                 ax.plot(*b[i].T, color=plt.cm.viridis(norm(w[i])), lw=0.6 + 1.2 * norm(w[i]))
+            lo, hi = b.min(axis=(0, 1)), b.max(axis=(0, 1))         # zoom on the population
+            centre, half = (lo + hi) / 2, max(0.25, (hi - lo).max() / 2 + 0.1)
+            ax.set(xlim=(centre[0] - half, centre[0] + half), ylim=(centre[1] - half, centre[1] + half))
         else:
             t = dt * np.arange(b.shape[1])
             ax.plot(t, v_goal * t, "k:", lw=1, label="$v_g t$")
@@ -217,6 +220,7 @@ def telemetry_figure(rows_by_metric, title):
     axes[1].set(ylabel="largest weight")
     axes[2].set(ylabel="inverse temperature 1/rho (symlog)", xlabel="generation")
     axes[2].set_yscale("symlog", linthresh=1e-2)
+    axes[2].set_ylim(bottom=0)
     axes[3].set(ylabel="cos(weighted, unweighted grad)", xlabel="generation", ylim=(-1.05, 1.05))
     for ax in axes:
         ax.legend(fontsize=8)
