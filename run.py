@@ -14,6 +14,7 @@ import functools
 import hashlib
 import json
 import math
+import multiprocessing
 import os
 import sys
 import time
@@ -116,6 +117,17 @@ class Config:
                                       choices=["fork", "spawn", "forkserver"])
     out: str = arg("runs", "directory for the results files and plots")
     cache: Optional[str] = arg(None, "directory of cached pre-trained theta* (default: OUT/cache)")
+    runs: Optional[int] = arg(None, "the paper's protocol: R environment changes (paper: 10); "
+                              "run r uses --env-seed r")
+    seeds: Optional[int] = arg(None, "the protocol: S seeds of the ES noise per run (paper: 3); "
+                               "run r, seed s uses --seed 1000 r + s")
+    table: Optional[int] = arg(None, "run what is missing for the paper's Table N and print it "
+                               "beside the paper's numbers (results in OUT/protocol)", choices=[2, 3, 4, 5, 6, 7])
+    figure: Optional[int] = arg(None, "run what is missing for the paper's Fig. N and save it",
+                                choices=[3, 4, 5, 7, 9, 10])
+    quick: bool = arg(False, "a smoke run of the protocol: 2 runs x 1 seed, 6 generations, "
+                      "m = 4 (results in OUT/quick)")
+    resume: bool = arg(False, "skip every method whose results files all exist (the protocol always does)")
     log_every: Optional[int] = arg(None, "print progress every N generations (default: 10 lines a run)")
     quiet: bool = arg(False, "print only the summary")
 
@@ -141,7 +153,9 @@ def parse_config(argv=None):
         else:
             parser.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"],
                                 choices=f.metadata.get("choices"))
-    cfg = Config(**vars(parser.parse_args(argv)))
+    args = vars(parser.parse_args(argv))
+    cfg = Config(**args)
+    cfg.given = {f.name for f in dataclasses.fields(Config) if args[f.name] != f.default}
     if cfg.metric is None:
         cfg.metric = "qu" if cfg.baseline is None else "none"
     for name, value in CASE_DEFAULTS[cfg.case].items():
@@ -181,6 +195,9 @@ def validate(cfg):
         fail(f"--discrepancy is the Case I study of Table III, not case {cfg.case}")
     if cfg.metric == "none" and cfg.baseline is None:
         fail("--metric none runs nothing without --baseline")
+    for name in ("runs", "seeds"):
+        if getattr(cfg, name) is not None and not 0 < getattr(cfg, name) < 1000:
+            fail(f"--{name} must be in 1..999, got {getattr(cfg, name)}")
     if cfg.log_every is not None and cfg.log_every < 1:
         fail(f"--log-every must be a positive integer, got {cfg.log_every}")
 
@@ -371,6 +388,8 @@ def run(cfg, log=print):
     metrics = {"all": weights.METRICS, "none": ()}.get(cfg.metric, (cfg.metric,))
     methods = {"all": baselines.BASELINES, None: ()}.get(cfg.baseline, (cfg.baseline,))
     os.makedirs(cfg.out, exist_ok=True)
+    if cfg.resume:
+        metrics, methods = missing(cfg, metrics), missing(cfg, methods)
     saved, curves, table = [], {}, {}
     config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
 
@@ -378,7 +397,7 @@ def run(cfg, log=print):
         avg = float(np.mean(returns))
         curves.setdefault(method, []).append(np.array(returns))
         table.setdefault(method, []).append(avg)
-        path = os.path.join(cfg.out, f"case{tag(cfg)}_{method}_change{k}_seed{cfg.seed}.json")
+        path = result_path(cfg, method, k)
         write_json(path, dict(case=cfg.case, metric=method, seed=cfg.seed, change=k,
                               discrepancy=cfg.discrepancy, config=config,
                               tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()],
@@ -398,11 +417,141 @@ def run(cfg, log=print):
                     record(metric, k, returns, time.perf_counter() - start, stats)
     for name in methods:
         run_baseline(cfg, baselines.METHODS[name], make_env, record, log)
-    label = "+".join(x for x in (cfg.metric, cfg.baseline) if x not in (None, "none"))
-    png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
-    plot_curves(png, cfg, curves)
-    saved.append(png)
+    if curves:
+        label = "+".join(x for x in (cfg.metric, cfg.baseline) if x not in (None, "none"))
+        png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
+        plot_curves(png, cfg, curves)
+        saved.append(png)
     return table, saved
+
+
+def result_path(cfg, method, k):
+    return os.path.join(cfg.out, f"case{tag(cfg)}_{method}_change{k}_seed{cfg.seed}.json")
+
+
+def missing(cfg, methods):
+    """The methods of `methods` with a results file still to write."""
+    return tuple(m for m in methods if not all(os.path.exists(result_path(cfg, m, k))
+                                               for k in range(1, cfg.changes + 1)))
+
+
+# ---------------------------------------------------------------- the protocol (Section IV-A)
+PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
+           "fitness", "schedule", "mixing", "distance", "start_method")
+QUICK = dict(generations=6, pretrain_generations=6, pop=4)
+
+
+def protocol_jobs(cfg, columns, root):
+    """One run.py argument list per (column, run r, seed s): every method of the column on
+    the environment change of run r (--env-seed r) with the ES seed 1000 r + s."""
+    R = cfg.runs or (2 if cfg.quick else 10)
+    S = cfg.seeds or (1 if cfg.quick else 3)
+    settings = dict(QUICK) if cfg.quick else {}
+    settings.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
+    jobs = []
+    for column, methods in columns:
+        case = column[:-5] if column.endswith("-disc") else column
+        metrics = [m for m in methods if m in weights.METRICS]
+        bases = [m for m in methods if m in baselines.BASELINES]
+        args = ["--case", case, "--out", os.path.join(root, f"case{column}"), "--resume", "--quiet",
+                "--cache", os.path.join(root, "cache"), *(["--discrepancy"] if column != case else []),
+                "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
+                *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
+                *[x for name, v in settings.items() for x in (f"--{name.replace('_', '-')}", str(v))]]
+        jobs += [args + ["--env-seed", str(r), "--seed", str(1000 * r + s)]
+                 for r in range(R) for s in range(S)]
+    return jobs
+
+
+def _protocol_job(args):
+    cfg = parse_config(args)
+    start = time.perf_counter()
+    table, _ = run(cfg, log=lambda *a: None)
+    return args, table, time.perf_counter() - start
+
+
+def run_protocol(cfg, columns, root, log):
+    """Run every job whose results are not all on disk.  With --workers N > 1 and more
+    than one job, N jobs run at once, one process each (independent runs scale better
+    than splitting one population); a single job uses the workers for its population."""
+    jobs = protocol_jobs(cfg, columns, root)
+    todo = []
+    for args in jobs:
+        c = parse_config(args)
+        methods = {"all": weights.METRICS, "none": ()}.get(c.metric, (c.metric,)) + \
+            {"all": baselines.BASELINES, None: ()}.get(c.baseline, (c.baseline,))
+        if missing(c, methods):
+            todo.append(args)
+    log(f"protocol: {len(jobs)} jobs, {len(jobs) - len(todo)} already done, results in {root}")
+    parallel = cfg.workers > 1 and len(todo) > 1
+    todo = [a + ["--workers", "1" if parallel else str(cfg.workers)] for a in todo]
+    if parallel:
+        import signal
+        pool = multiprocessing.get_context(cfg.start_method).Pool(
+            min(cfg.workers, len(todo)), initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN))
+        done = pool.imap_unordered(_protocol_job, todo)
+    else:
+        pool, done = None, map(_protocol_job, todo)
+    try:
+        for i, (args, table, seconds) in enumerate(done, 1):
+            a = dict(zip(args[::2], args[1::2]))
+            cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
+            log(f"[{i}/{len(todo)}] {os.path.basename(a['--out'])} env-seed {a['--env-seed']} "
+                f"seed {a['--seed']}: {cells} ({seconds:.0f} s)")
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+
+
+def protocol(cfg, log):
+    """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report."""
+    import tables
+    root = os.path.join(cfg.out, "quick" if cfg.quick else "protocol")
+    if cfg.table == 5:
+        return runtime(cfg, os.path.join(root, "table5"), log)
+    if cfg.table:
+        columns = [(column, tables.TABLES[cfg.table][1]) for column in tables.TABLES[cfg.table][0]]
+    elif cfg.figure:
+        columns = tables.FIGURES[cfg.figure]
+    else:
+        metrics = {"all": weights.METRICS, "none": ()}.get(cfg.metric, (cfg.metric,))
+        bases = {"all": baselines.BASELINES, None: ()}.get(cfg.baseline, (cfg.baseline,))
+        columns = [(tag(cfg), list(metrics) + list(bases))]
+    run_protocol(cfg, columns, root, log)
+    if cfg.figure:
+        path = os.path.join(root, f"figure{cfg.figure}.png")
+        tables.paper_figure(cfg.figure, root, path)
+        print(f"saved {path}")
+        return
+    if cfg.table:
+        text = f"Table {cfg.table} (ours beside the paper's)\n\n" + tables.paper_table(cfg.table, root)
+        path = os.path.join(root, f"table{cfg.table}.md")
+    else:
+        text = tables.markdown([os.path.join(root, f"case{tag(cfg)}")])
+        path = os.path.join(root, f"case{tag(cfg)}.md")
+    with open(path, "w") as fh:
+        fh.write(text + "\n")
+    print(text + f"\n\nsaved {path}")
+
+
+def runtime(cfg, root, log):
+    """Table V: seconds of one Case I adaptation per IW-IES variant at 1, 2, ... workers
+    (up to the cores present), one after another so the timings do not compete."""
+    import tables
+    settings = dict(QUICK) if cfg.quick else {}
+    for w in range(1, (os.cpu_count() or 1) + 1):
+        for metric in ("ca", "n", "qu", "mix"):
+            args = ["--case", "1", "--metric", metric, "--workers", str(w), "--resume", "--quiet",
+                    "--out", os.path.join(root, f"workers{w}"), "--cache", os.path.join(root, "cache"),
+                    *[x for name, v in settings.items() for x in (f"--{name.replace('_', '-')}", str(v))]]
+            _, table, seconds = _protocol_job(args)
+            if table:
+                log(f"Table V: {METHOD_NAMES[metric]} at {w} workers: {seconds:.1f} s")
+    text = "Table V (ours): adaptation seconds on Case I (speed-up over 1 worker)\n\n" + tables.runtime_table(root)
+    with open(os.path.join(root, "table5.md"), "w") as fh:
+        fh.write(text + "\n")
+    print(text)
 
 
 def print_table(cfg, table):
@@ -421,6 +570,9 @@ def main(argv=None):
     cfg = parse_config(argv)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     try:
+        if cfg.table or cfg.figure or cfg.runs or cfg.seeds:
+            protocol(cfg, log)
+            return 0
         table, saved = run(cfg, log)
     except KeyboardInterrupt:
         print("\ninterrupted: finished results are saved, the unfinished change is not",

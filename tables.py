@@ -1,4 +1,4 @@
-"""Tables from results files: mean +- standard error of the average return per method.
+"""Tables and figures from results files: mean +- standard error, 95% bootstrap bands.
 
     python tables.py results/navigation/case1/defaults results/navigation/case2/defaults
     python tables.py --runs results/navigation/case2/defaults     # one line per run
@@ -13,6 +13,9 @@ above a level (`--above R`, default ESCAPED: an agent stuck below Case II's squa
 least 0.7 from the goal, cannot get above it), and how spread out the population was
 over the first 50 generations (median novelty range and largest weight); then one line
 per method: mean first and final return, and how many runs got above the level.
+
+`paper_table`, `paper_figure` and `runtime_table` lay the results of run.py's protocol
+(`--table N`, `--figure N`) out as the paper's Tables II-VII and Figs. 3, 4, 5, 7, 9, 10.
 """
 import glob
 import json
@@ -102,6 +105,173 @@ def markdown(directories):
         if any(row[1:]):
             rows.append(row)
     return "\n".join("| " + " | ".join(r) + " |" for r in [head, rule, *rows])
+
+
+# ---------------------------------------------------------------- the paper's layout
+IWIES = ["fs", "ca", "n", "qu", "mix"]
+BASE = ["robust", "so-cma", "hist", "es-maml"]
+ROBOTS = ["swimmer", "hopper", "halfcheetah"]
+# Table n: (columns, rows) -- a column is a case tag ('1-disc': the discrepancy study).
+# The paper's "IW-IES" row in Tables II, III, VI, VII is IW-IES-Mix.
+TABLES = {2: (["1", "2"], BASE + ["mix"]), 3: (["1", "1-disc"], BASE + ["mix"]),
+          4: (["1", "2"], IWIES), 6: (["3"], BASE + IWIES), 7: (ROBOTS, BASE + IWIES)}
+# Fig. n: one (case tag, methods) per panel
+FIGURES = {3: [("1", BASE + ["mix"]), ("2", BASE + ["mix"])], 4: [("1-disc", BASE + ["mix"])],
+           5: [("1", IWIES), ("2", IWIES)], 7: [("3", BASE + ["mix"]), ("3", IWIES)],
+           9: [(r, BASE + ["mix"]) for r in ROBOTS], 10: [(r, IWIES) for r in ROBOTS]}
+COLOURS = {"fs": "#7f7f7f", "ca": "#1f77b4", "n": "#2ca02c", "qu": "#ff7f0e", "mix": "#d62728",
+           "robust": "#9467bd", "so-cma": "#8c564b", "hist": "#e377c2", "es-maml": "#17becf"}
+
+
+def load(directory):
+    out = []
+    for path in files(directory):
+        with open(path) as fh:
+            out.append(json.load(fh))
+    return out
+
+
+def run_of(r):
+    """The environment change a results file belongs to: its --env-seed (default --seed)."""
+    c = r.get("config", {})
+    return c.get("env_seed") if c.get("env_seed") is not None else r["seed"]
+
+
+def per_run(results, method, key=lambda r: r["average_return"]):
+    """[mean of key over the seeds of one run, ...], one number per environment change."""
+    runs = {}
+    for r in results:
+        if r["metric"] == method:
+            runs.setdefault((run_of(r), r.get("change", 1)), []).append(key(r))
+    return [float(np.mean(v)) for _, v in sorted(runs.items())], sum(map(len, runs.values()))
+
+
+def bootstrap_band(curves, level=0.95, n_boot=2000, seed=0):
+    """Mean curve of `curves` (n, G) and its bootstrap confidence band (lo, hi): resample
+    the n curves with replacement n_boot times; the band holds the central `level` of the
+    resampled means at each generation."""
+    curves = np.asarray(curves, dtype=float)
+    idx = np.random.default_rng(seed).integers(0, len(curves), (n_boot, len(curves)))
+    means = curves[idx].mean(axis=1)
+    tail = 100 * (1 - level) / 2
+    return curves.mean(axis=0), np.percentile(means, tail, axis=0), np.percentile(means, 100 - tail, axis=0)
+
+
+def curves_of(results, method):
+    """(n, G) returns per generation, one row per run (its seeds averaged); None -> nan."""
+    rows = {}
+    for r in results:
+        if r["metric"] == method:
+            y = np.array([np.nan if x is None else x for x in r["returns"]], dtype=float)
+            rows.setdefault((run_of(r), r.get("change", 1)), []).append(y)
+    return np.array([np.mean(v, axis=0) for _, v in sorted(rows.items())])
+
+
+def adaptation_metrics(results, methods):
+    """{method: (jump-start, generations to the level, final)}: the mean first-generation
+    return, the first generation at which the method's mean curve reaches 90% of the best
+    method's final return (for a negative final return: comes within 10% of it, i.e. the
+    level is final - 0.1 |final|), and the mean final return.  None: never reached."""
+    curves = {m: curves_of(results, m) for m in methods}
+    curves = {m: c for m, c in curves.items() if len(c)}
+    if not curves:
+        return {}
+    finals = {m: float(np.nanmean(c[:, -1])) for m, c in curves.items()}
+    best = max(finals.values())
+    level = best - 0.1 * abs(best)
+    out = {}
+    for m, c in curves.items():
+        mean = np.nanmean(c, axis=0)
+        hit = np.flatnonzero(mean >= level)
+        out[m] = (float(np.nanmean(c[:, 0])), int(hit[0]) + 1 if len(hit) else None, finals[m])
+    return out
+
+
+def _cell(xs, n, bold):
+    if not xs:
+        return "-"
+    mean, se = mean_se(xs)
+    text = f"{mean:.2f} +- {se:.2f}" if len(xs) > 1 else f"{mean:.2f}"
+    return (f"**{text}**" if bold else text) + f" ({len(xs)}x{n // len(xs)})"
+
+
+def paper_table(n, root):
+    """Table n in the paper's layout from the protocol's results under `root`: per method
+    and column our mean +- standard error over environment changes (each the mean of its
+    seeds; "(R x S)" = changes x seeds), the best mean per column in bold, the paper's
+    number beside; then the adaptation metrics per column."""
+    columns, methods = TABLES[n]
+    results = {tag: load(os.path.join(root, f"case{tag}")) for tag in columns}
+    cells = {tag: {m: per_run(results[tag], m) for m in methods} for tag in columns}
+    head = ["method"] + [x for tag in columns for x in (case_name(tag), "paper")]
+    lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
+    for m in methods:
+        row = [METHOD_NAMES[m]]
+        for tag in columns:
+            xs, count = cells[tag][m]
+            means = {k: np.mean(v[0]) for k, v in cells[tag].items() if v[0]}
+            row += [_cell(xs, count, bool(xs) and means[m] == max(means.values())),
+                    f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}"]
+        lines.append("| " + " | ".join(row) + " |")
+    for tag in columns:
+        metrics = adaptation_metrics(results[tag], methods)
+        if not metrics:
+            continue
+        lines += ["", f"{case_name(tag)}: jump-start (first generation), generations to the "
+                  "level of 90% of the best final return, final return",
+                  "", "| method | jump-start | generations to 90% | final |", "| --- | ---: | ---: | ---: |"]
+        for m, (first, gens, final) in metrics.items():
+            lines.append(f"| {METHOD_NAMES[m]} | {first:.2f} | {gens or 'never'} | {final:.2f} |")
+    return "\n".join(lines)
+
+
+def paper_figure(n, root, path):
+    """Fig. n: per panel, each method's mean return per generation over the environment
+    changes with its 95% bootstrap band, in the method's fixed colour.  Returns the
+    number of panels drawn."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    panels = FIGURES[n]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.8), squeeze=False)
+    for ax, (tag, methods) in zip(axes[0], panels):
+        results = load(os.path.join(root, f"case{tag}"))
+        for m in methods:
+            c = curves_of(results, m)
+            if not len(c):
+                continue
+            mean, lo, hi = bootstrap_band(c)
+            x = np.arange(1, len(mean) + 1)
+            ax.plot(x, mean, color=COLOURS[m], lw=1.3, label=f"{METHOD_NAMES[m]} ({len(c)})")
+            ax.fill_between(x, lo, hi, color=COLOURS[m], alpha=0.2, lw=0)
+        ax.set(title=case_name(tag), xlabel="generation", ylabel="return")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Fig. {n} (ours): mean over environment changes, 95% bootstrap band")
+    fig.tight_layout()
+    tmp = f"{path}.tmp{os.getpid()}.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return len(panels)
+
+
+def runtime_table(root, methods=("ca", "n", "qu", "mix")):
+    """Table V: adaptation wall-clock seconds per IW-IES variant (rows) and worker count
+    (columns, from root/workers{w}/), and the speed-up over 1 worker."""
+    secs = {}
+    for d in sorted(glob.glob(os.path.join(root, "workers*"))):
+        w = int(os.path.basename(d)[len("workers"):])
+        for r in load(d):
+            secs.setdefault(r["metric"], {})[w] = r["seconds"]
+    workers = sorted({w for v in secs.values() for w in v})
+    lines = ["| workers | " + " | ".join(map(str, workers)) + " |", "| --- |" + " ---: |" * len(workers)]
+    for m in methods:
+        if m in secs:
+            base = secs[m].get(1)
+            row = [f"{secs[m][w]:.2f}" + (f" ({base / secs[m][w]:.2f}x)" if base and w > 1 else "")
+                   if w in secs[m] else "-" for w in workers]
+            lines.append(f"| {METHOD_NAMES[m]} | " + " | ".join(row) + " |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
 """run.py: the real command line with tiny budgets, bad input, determinism, caching, Ctrl-C."""
+import glob
 import json
 import os
 import signal
@@ -28,6 +29,7 @@ def load(out, case, metric, change=1, seed=0):
     ["--horizon", "0"], ["--changes", "0"], ["--decay-n", "1.5"], ["--delta-rho-q", "-1"],
     ["--sigma", "abc"], ["--no-such-flag"], ["--seed", "-1"], ["--env-seed", "-3"],
     ["--baseline", "ppo"], ["--case", "2", "--discrepancy"], ["--metric", "none"],
+    ["--runs", "0"], ["--seeds", "1000"], ["--table", "8"], ["--figure", "6"],
 ])
 def test_bad_input_one_line_and_exit_2(args, tmp_path):
     p = cli(*args, "--out", str(tmp_path), timeout=30)
@@ -136,3 +138,31 @@ def test_discrepancy_trains_first_quadrant_and_tests_third(tmp_path):
         assert r["discrepancy"] and min(r["tasks"][1]) >= -0.5 and max(r["tasks"][1]) <= 0
     assert min(load(out, "1-disc", "mix")["tasks"][0]) >= 0                # M_1: first quadrant
     assert "-42.38" in p.stdout                                            # Table III's Robust
+
+
+def test_protocol_killed_then_resumed_recomputes_nothing_finished(tmp_path):
+    out = str(tmp_path)
+    results = os.path.join(out, "quick")
+    args = [sys.executable, "run.py", "--table", "4", "--quick", "--workers", "1", "--out", out]
+
+    def finished():
+        return {p: (os.stat(p).st_mtime_ns, open(p).read())
+                for d in ("case1", "case2") for p in glob.glob(os.path.join(results, d, "*.json"))}
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 60
+    while len(finished()) < 3 and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)                       # no clean-up: a hard kill
+    proc.wait()
+    before = finished()
+    assert 3 <= len(before) < 20, len(before)                  # it stopped part-way
+    p = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    after = finished()
+    assert len(after) == 20                                    # 2 cases x 2 runs x 5 metrics
+    assert all(after[path] == before[path] for path in before)  # untouched
+    assert "already done" in p.stdout and "(2x1)" in p.stdout and "IW-IES-Mix" in p.stdout
+    assert os.path.exists(os.path.join(results, "table4.md"))
+    again = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert "4 jobs, 4 already done" in again.stdout and finished() == after

@@ -2,6 +2,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 import tables
@@ -33,3 +34,51 @@ def test_runs_lines_report_escape_and_population_spread(tmp_path):
     assert lines[3].endswith("| -90.00 | -60.00 | -10.00 | 3 | 0.100 | 2.00 |")
     assert lines[-1].endswith("| IW-IES-N | 2 | -90.00 | -45.00 | 1 | 3.0 |")
     assert "| 2 | 2.0 |" in tables.runs([str(tmp_path)], level=-75.0).splitlines()[-1]
+
+
+def test_bootstrap_band_hand_computed():
+    # two curves: a resample's mean is 0, 1 or 2 with probabilities 1/4, 1/2, 1/4
+    mean, lo, hi = tables.bootstrap_band([[0.0, 5.0], [2.0, 5.0]], n_boot=4000)
+    assert list(mean) == [1.0, 5.0] and list(lo) == [0.0, 5.0] and list(hi) == [2.0, 5.0]
+    # many curves: the band is close to mean +- 1.96 sd / sqrt(n)
+    rng = np.random.default_rng(0)
+    x = rng.normal(3.0, 2.0, size=(400, 1))
+    mean, lo, hi = tables.bootstrap_band(x)
+    half = 1.96 * x.std(ddof=1) / np.sqrt(400)
+    assert hi[0] - mean[0] == pytest.approx(half, rel=0.1) and mean[0] - lo[0] == pytest.approx(half, rel=0.1)
+
+
+def _result(path, metric, env_seed, seed, returns):
+    with open(path / f"case1_{metric}_change1_seed{seed}.json", "w") as fh:
+        json.dump(dict(case="1", metric=metric, seed=seed, change=1, returns=returns,
+                       average_return=float(np.mean(returns)), final_return=returns[-1],
+                       config=dict(env_seed=env_seed)), fh)
+
+
+def test_paper_table_averages_seeds_then_runs_and_bolds_the_best(tmp_path):
+    d = tmp_path / "case1"
+    d.mkdir()
+    for run, (a, b) in enumerate([(-10.0, -20.0), (-30.0, -40.0)]):    # two seeds per run
+        _result(d, "mix", run, 1000 * run, [a, a])
+        _result(d, "mix", run, 1000 * run + 1, [b, b])
+        _result(d, "ca", run, 1000 * run, [-50.0, -60.0])
+    text = tables.paper_table(4, str(tmp_path))
+    mix = [line for line in text.splitlines() if line.startswith("| IW-IES-Mix")][0]
+    assert "**-25.00 +- 10.00** (2x2)" in mix and "-8.65" in mix     # runs -15 and -35
+    ca = [line for line in text.splitlines() if line.startswith("| CA |")][0]
+    assert "-55.00 +- 0.00 (2x1)" in ca and "**" not in ca
+    # adaptation metrics: the best final return is mix's -25, so the level is -27.5
+    metrics = tables.adaptation_metrics(tables.load(str(d)), ["mix", "ca"])
+    assert metrics["mix"] == (-25.0, 1, -25.0) and metrics["ca"] == (-50.0, None, -60.0)
+
+
+def test_paper_figure_has_one_panel_per_case_and_is_a_png(tmp_path):
+    for case in ("1", "2"):
+        d = tmp_path / f"case{case}"
+        d.mkdir()
+        for run in range(3):
+            _result(d, "mix", run, run, [-50.0 + run, -40.0, -30.0])
+    path = str(tmp_path / "fig.png")
+    assert tables.paper_figure(5, str(tmp_path), path) == 2
+    with open(path, "rb") as fh:
+        assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
