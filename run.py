@@ -120,7 +120,7 @@ class Config:
     runs: Optional[int] = arg(None, "the paper's protocol: R environment changes (paper: 10); "
                               "run r uses --env-seed r")
     seeds: Optional[int] = arg(None, "the protocol: S seeds of the ES noise per run (paper: 3); "
-                               "run r, seed s uses --seed 1000 r + s")
+                               "run r, seed s uses --seed r + 1000 s, so seed 0 of run r is `--seed r`")
     table: Optional[int] = arg(None, "run what is missing for the paper's Table N and print it "
                                "beside the paper's numbers (results in OUT/protocol)", choices=[2, 3, 4, 5, 6, 7])
     figure: Optional[int] = arg(None, "run what is missing for the paper's Fig. N and save it",
@@ -443,7 +443,8 @@ QUICK = dict(generations=6, pretrain_generations=6, pop=4)
 
 def protocol_jobs(cfg, columns, root):
     """One run.py argument list per (column, run r, seed s): every method of the column on
-    the environment change of run r (--env-seed r) with the ES seed 1000 r + s."""
+    the environment change of run r (--env-seed r) with the ES seed r + 1000 s (so seed 0
+    of run r is exactly `run.py --seed r`)."""
     R = cfg.runs or (2 if cfg.quick else 10)
     S = cfg.seeds or (1 if cfg.quick else 3)
     settings = dict(QUICK) if cfg.quick else {}
@@ -458,7 +459,7 @@ def protocol_jobs(cfg, columns, root):
                 "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
                 *[x for name, v in settings.items() for x in (f"--{name.replace('_', '-')}", str(v))]]
-        jobs += [args + ["--env-seed", str(r), "--seed", str(1000 * r + s)]
+        jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s)]
                  for r in range(R) for s in range(S)]
     return jobs
 

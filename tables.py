@@ -3,6 +3,8 @@
     python tables.py results/navigation/case1/defaults results/navigation/case2/defaults
     python tables.py --runs results/navigation/case2/defaults     # one line per run
     python tables.py --runs --above -10 results/navigation/case1/defaults
+    python tables.py --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
+    python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
 Reads every `case*_*_change*_seed*.json` that run.py wrote under the given directories and
 prints a Markdown table like the paper's Table IV: one row per method, one column per
@@ -195,13 +197,21 @@ def _cell(xs, n, bold):
     return (f"**{text}**" if bold else text) + f" ({len(xs)}x{n // len(xs)})"
 
 
-def paper_table(n, root):
-    """Table n in the paper's layout from the protocol's results under `root`: per method
+def column_dirs(where, tags):
+    """{case tag: directory}: `where` is the protocol's root (tag t in where/case{t}) or a
+    dict that names each column's directory."""
+    return where if isinstance(where, dict) else {t: os.path.join(where, f"case{t}") for t in tags}
+
+
+def paper_table(n, where):
+    """Table n in the paper's layout from the protocol's results under `where` (a root or
+    {tag: directory}, see column_dirs): per method
     and column our mean +- standard error over environment changes (each the mean of its
     seeds; "(R x S)" = changes x seeds), the best mean per column in bold, the paper's
     number beside; then the adaptation metrics per column."""
     columns, methods = TABLES[n]
-    results = {tag: load(os.path.join(root, f"case{tag}")) for tag in columns}
+    dirs = column_dirs(where, columns)
+    results = {tag: load(dirs[tag]) if tag in dirs else [] for tag in columns}
     cells = {tag: {m: per_run(results[tag], m) for m in methods} for tag in columns}
     head = ["method"] + [x for tag in columns for x in (case_name(tag), "paper")]
     lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
@@ -225,7 +235,7 @@ def paper_table(n, root):
     return "\n".join(lines)
 
 
-def paper_figure(n, root, path):
+def paper_figure(n, where, path):
     """Fig. n: per panel, each method's mean return per generation over the environment
     changes with its 95% bootstrap band, in the method's fixed colour.  Returns the
     number of panels drawn."""
@@ -233,9 +243,10 @@ def paper_figure(n, root, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     panels = FIGURES[n]
+    dirs = column_dirs(where, [tag for tag, _ in panels])
     fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.8), squeeze=False)
     for ax, (tag, methods) in zip(axes[0], panels):
-        results = load(os.path.join(root, f"case{tag}"))
+        results = load(dirs[tag]) if tag in dirs else []
         for m in methods:
             c = curves_of(results, m)
             if not len(c):
@@ -274,11 +285,19 @@ def runtime_table(root, methods=("ca", "n", "qu", "mix")):
     return "\n".join(lines)
 
 
+def _pairs(args):
+    return dict(a.split("=", 1) for a in args)
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     if not args or args == ["--runs"]:
         sys.exit(__doc__)
-    if args[0] != "--runs":
+    if args[0] == "--table":               # --table N TAG=DIR ...
+        print(paper_table(int(args[1]), _pairs(args[2:])))
+    elif args[0] == "--figure":            # --figure N OUT.png TAG=DIR ...
+        print(f"{paper_figure(int(args[1]), _pairs(args[3:]), args[2])} panels saved to {args[2]}")
+    elif args[0] != "--runs":
         print(markdown(args))
     elif args[1] == "--above":
         print(runs(args[3:], float(args[2])))
