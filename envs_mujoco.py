@@ -121,7 +121,8 @@ class Locomotion(gymnasium.Env):
         d = self.data
         self.trace[self.t] = d.subtree_com[self.root, 0] - self.x0    # before the step
         d.ctrl[:] = action
-        a = np.clip(d.ctrl, -1.0, 1.0, out=d.ctrl)           # in place: no allocation
+        a = np.minimum(np.maximum(d.ctrl, -1.0, out=d.ctrl), 1.0, out=d.ctrl)   # clip in place,
+        # as np.clip (NaN stays NaN) at a third of its cost
         x_before = d.qpos[0]
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         v_x = (d.qpos[0] - x_before) / self.dt
@@ -158,13 +159,15 @@ class Hopper(Locomotion):
     c, ctrl_cost, v_range = 2.0, 1e-2, (0.0, 1.0)
 
     def _obs(self):
-        return np.concatenate((self.data.qpos[1:], np.clip(self.data.qvel, -10, 10)))
+        qvel = np.minimum(np.maximum(self.data.qvel, -10.0), 10.0)    # np.clip's numbers, faster
+        return np.concatenate((self.data.qpos[1:], qvel))
 
     def unhealthy(self):
-        """Gymnasium's rule: z in (0.7, inf), angle in (-0.2, 0.2), |state[2:]| < 100."""
-        z, angle = self.data.qpos[1], self.data.qpos[2]
-        state = np.concatenate((self.data.qpos[2:], self.data.qvel))
-        return not (z > 0.7 and -0.2 < angle < 0.2 and np.all(np.abs(state) < 100))
+        """Gymnasium's rule: z in (0.7, inf), angle in (-0.2, 0.2), |state[2:]| < 100
+        (a NaN fails it).  Python floats: 12 numbers cost less than numpy calls on them."""
+        q, v = self.data.qpos.tolist(), self.data.qvel.tolist()
+        z, angle = q[1], q[2]
+        return not (z > 0.7 and -0.2 < angle < 0.2 and all(abs(s) < 100 for s in q[2:] + v))
 
 
 class HalfCheetah(Locomotion):

@@ -8,8 +8,14 @@ process boundary; Algorithm 2: one ES generation, run by `evolve`.
 The policy is a numpy MLP, obs -> 128 -> ReLU -> 128 -> ReLU -> act -> tanh * bound,
 stored as one flat parameter vector theta.  The fitness fed to eq. (13) is the rank
 utility of the authors' code (see `rank_utility`), not the raw return.
+
+Speed: `rollout` is the readable episode; `rollouts` runs a worker's share of the
+population in lockstep (one batched forward pass per layer per step) and gives the same
+numbers bit for bit.  `Evaluator` runs the shares on a multiprocessing Pool or, with
+pool="ray", on Ray's drop-in Pool (a local Ray, or the cluster named by RAY_ADDRESS).
 """
 import multiprocessing
+import os
 import signal
 import sys
 import time
@@ -84,6 +90,52 @@ def rollout(env, theta, seed=None, policy=mlp_policy):
         total += reward
         if terminated or truncated:
             return total, env.behaviour()
+
+
+def stacked_layers(thetas, obs_dim, act_dim, hidden=HIDDEN):
+    """unflatten for K thetas (K, d) at once: [(W (K, fan_in, fan_out), b (K, 1, fan_out))], views."""
+    K, layers, k = len(thetas), [], 0
+    for i, o in layer_shapes(obs_dim, act_dim, hidden):
+        layers.append((thetas[:, k:k + i * o].reshape(K, i, o),
+                       thetas[:, k + i * o:k + i * o + o].reshape(K, 1, o)))
+        k += i * o + o
+    return layers
+
+
+def rollouts(envs, thetas, seed):
+    """The MLP's episodes of thetas (K, d) in lockstep, thetas[k] on envs[k]: the same
+    [(return, behaviour)] as [rollout(env, theta, seed) for ...], bit for bit, faster.
+
+    Each step is one batched forward pass per layer into preallocated buffers instead of
+    K separate ones.  Exact: np.matmul over the stack (K, 1, fan_in) @ (K, fan_in, fan_out)
+    calls the same BLAS routine (gemv) on the same numbers per instance as mlp's
+    obs @ W, and the bias, ReLU, tanh and bound are elementwise.  A finished instance
+    is no longer stepped; its row keeps being computed (on its last observation) and ignored."""
+    K = len(envs)
+    obs_dim, act_dim = envs[0].observation_space.shape[0], envs[0].action_space.shape[0]
+    layers = stacked_layers(thetas, obs_dim, act_dim)
+    x = np.empty((K, 1, obs_dim))                                     # (K, 1, obs_dim)
+    hs = [np.empty((K, 1, o)) for _, o in layer_shapes(obs_dim, act_dim)]
+    bound = envs[0].action_space.high
+    for k, env in enumerate(envs):
+        x[k, 0] = env.reset(seed=seed)[0]
+    totals, running = [0.0] * K, list(range(K))
+    while running:
+        h = x
+        for (W, b), out in zip(layers[:-1], hs):                        # as mlp, K at once
+            h = np.maximum(np.add(np.matmul(h, W, out=out), b, out=out), 0.0, out=out)
+        (W, b), a = layers[-1], hs[-1]
+        np.tanh(np.add(np.matmul(h, W, out=a), b, out=a), out=a)
+        a *= bound                                                      # (K, 1, act_dim)
+        still = []
+        for k in running:
+            obs, reward, terminated, truncated, _ = envs[k].step(a[k, 0])
+            totals[k] += reward
+            if not (terminated or truncated):
+                x[k, 0] = obs
+                still.append(k)
+        running = still
+    return [(total, env.behaviour()) for total, env in zip(totals, envs)]
 
 
 # ---------------------------------------------------------------- the estimator
@@ -165,13 +217,24 @@ def antithetic(eps_half):
 
 
 # ---------------------------------------------------------------- the workers
-_env = None     # each worker process builds its environment once and reuses it
+_make_env, _envs = None, []     # a worker's environment builder and the environments it built
 
 
 def _init_worker(make_env):
-    global _env
-    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
-    _env = make_env()
+    global _make_env, _envs
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
+    except ValueError:                                  # not the main thread (a Ray actor's)
+        pass
+    _make_env, _envs = make_env, [make_env()]
+
+
+def _grow(envs, make_env, n):
+    """The first n of a process's environments, built from make_env when first needed and
+    reused in every later generation."""
+    while len(envs) < n:
+        envs.append(make_env())
+    return envs[:n]
 
 
 def _episodes(env, shared, job):
@@ -190,29 +253,87 @@ def _episodes(env, shared, job):
     return [r1, r2], [b1, b2]
 
 
+def _episodes_lockstep(envs, shared, jobs):
+    """[_episodes(env, shared, job) for job in jobs], every episode on its own environment
+    of `envs` (one per episode), all in lockstep (`rollouts`): the same numbers."""
+    theta, sigma, seed, _ = shared
+    thetas, tasks, sizes = [], [], []
+    for key, task in jobs:
+        if key is None:
+            thetas += [theta]
+        else:
+            eps = perturbation(key, theta.size)
+            thetas += [theta + sigma * eps, theta - sigma * eps]     # as _episodes computes them
+        tasks += [task] * (len(thetas) - len(tasks))
+        sizes.append(len(thetas))
+    for env, task in zip(envs, tasks):
+        env.set_task(task)
+    results = rollouts(envs, np.array(thetas), seed)
+    return [([r for r, _ in results[i:j]], [b for _, b in results[i:j]])
+            for i, j in zip([0, *sizes], sizes)]
+
+
+def _run(fn, shared, items, envs, make_env, lockstep):
+    """[fn(env, shared, item) for item in items] in this process; the lockstep path when it
+    applies: evaluate's episodes of the default MLP from a given reset seed."""
+    if lockstep and fn is _episodes and shared[3] is mlp_policy and shared[2] is not None:
+        n = sum(1 if key is None else 2 for key, _ in items)
+        return _episodes_lockstep(_grow(envs, make_env, n), shared, items)
+    return [fn(envs[0], shared, item) for item in items]
+
+
 def _run_chunk(args):
-    fn, shared, items = args
+    """A pool worker's share: (seconds it took, its results)."""
+    fn, shared, items, lockstep = args
     start = time.perf_counter()
-    out = [fn(_env, shared, item) for item in items]
+    out = _run(fn, shared, items, _envs, _make_env, lockstep)
     return time.perf_counter() - start, out
+
+
+def _ray_pool(processes, make_env):
+    """Ray's drop-in multiprocessing Pool (ray.util.multiprocessing.Pool) of `processes`
+    actors, each running _init_worker and then the same _run_chunk as a multiprocessing
+    worker.  Ray is started here if it is not running: on the cluster named by RAY_ADDRESS
+    (this directory shipped as the workers' working_dir), else a local Ray on this machine."""
+    import ray                              # optional: requirements-ray.txt
+    from ray.util.multiprocessing import Pool
+    if not ray.is_initialized():
+        here = os.path.dirname(os.path.abspath(__file__))
+        if os.environ.get("RAY_ADDRESS"):
+            ray.init(runtime_env={"working_dir": here, "excludes": [".git", "results", "runs"]},
+                     log_to_driver=False)
+        else:
+            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"PYTHONPATH": here}})
+    return Pool(processes, initializer=_init_worker, initargs=(make_env,))
 
 
 class Evaluator:
     """Evaluates theta and its antithetic population, in-process or on a persistent Pool.
 
     make_env: a picklable callable returning an environment (the workers build their own).
-    workers: 1 runs in this process; N > 1 starts one multiprocessing.Pool of N - 1
-    processes for the whole run, and this process is the N-th worker: it evaluates the
-    first share of the population while the pool evaluates the others, so the pool's
-    round trip overlaps with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
-    'forkserver'.  Use as a context manager so the pool never outlives the run.
+    workers: 1 runs in this process; N > 1 starts one Pool of N - 1 processes for the
+    whole run, and this process is the N-th worker: it evaluates the first share of the
+    population while the pool evaluates the others, so the pool's round trip overlaps
+    with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
+    'forkserver'.  pool: 'mp' (multiprocessing) or 'ray' (Ray's Pool, see _ray_pool; the
+    same worker functions, the same results).  lockstep: evaluate each share with
+    `rollouts` where it applies (the default MLP; other policies take the readable path);
+    False always takes the readable path.  Use as a context manager so the pool never
+    outlives the run.
     busy_seconds: per map (or evaluate) call, the seconds its slowest worker spent evaluating
     (rollouts and their perturbations), for benchmark.py."""
 
-    def __init__(self, make_env, workers=1, start_method=None, policy=mlp_policy):
+    def __init__(self, make_env, workers=1, start_method=None, policy=mlp_policy,
+                 pool="mp", lockstep=True):
+        if pool not in ("mp", "ray"):
+            raise ValueError(f"pool must be 'mp' or 'ray', got {pool!r}")
         self.workers = workers
         self.policy = policy
+        self.lockstep = lockstep
+        self.make_env = make_env
         self.env = make_env()
+        self.envs = [self.env]              # this process's environments (lockstep: one per episode)
         self.pool = None
         self.busy_seconds = []
         self._switch = sys.getswitchinterval()
@@ -222,18 +343,21 @@ class Evaluator:
             # this process computes its share; a 1 ms switch interval (default 5 ms) lets
             # them in promptly, which halves the pool's overhead per generation here.
             sys.setswitchinterval(1e-3)
-            ctx = multiprocessing.get_context(start_method)
-            self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
+            if pool == "ray":
+                self.pool = _ray_pool(workers - 1, make_env)
+            else:
+                ctx = multiprocessing.get_context(start_method)
+                self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
 
     def map(self, fn, shared, items):
         """[fn(env, shared, item) for item in items], item i on worker i mod N (worker 0 is
         this process); results in item order.  fn: a module-level function (it pickles by
         name); shared: sent once per worker, not once per item."""
         n = min(self.workers, len(items)) if self.pool else 1
-        chunks = [(fn, shared, items[c::n]) for c in range(n)]
-        pending = self.pool.map_async(_run_chunk, chunks[1:]) if n > 1 else None
+        chunks = [(fn, shared, items[c::n], self.lockstep) for c in range(n)]
+        pending = self.pool.map_async(_run_chunk, chunks[1:], chunksize=1) if n > 1 else None
         start = time.perf_counter()
-        mine = [fn(self.env, shared, item) for item in chunks[0][2]]      # this process's share
+        mine = _run(fn, shared, chunks[0][2], self.envs, self.make_env, self.lockstep)
         parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
         self.busy_seconds.append(max(seconds for seconds, _ in parts))
         out = [None] * len(items)
