@@ -45,6 +45,7 @@ CASE_DEFAULTS = {
                         rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0),
 }
 ROBOTS = ("swimmer", "hopper", "halfcheetah")
+ROBOT_NAMES = {"swimmer": "Swimmer", "hopper": "Hopper", "halfcheetah": "HalfCheetah"}
 METRIC_NAMES = {"fs": "FS", "ca": "CA", "n": "IW-IES-N", "qu": "IW-IES-Qu", "mix": "IW-IES-Mix"}
 METHOD_NAMES = {**{m.name: m.label for m in baselines.METHODS.values()}, **METRIC_NAMES}
 PAPER = {  # average return over the adaptation generations: Tables II, IV, VI and VII
@@ -308,7 +309,7 @@ def case_name(case):
     """'Case 1', 'Hopper', ...; '1-disc' (a results file's Table III column) is 'Case 1, discrepancy'."""
     if case.endswith("-disc"):
         return case_name(case[:-5]) + ", discrepancy"
-    return case.capitalize() if case in ROBOTS else f"Case {case}"
+    return ROBOT_NAMES[case] if case in ROBOTS else f"Case {case}"
 
 
 def plot_curves(path, cfg, curves):

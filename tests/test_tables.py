@@ -82,3 +82,20 @@ def test_paper_figure_has_one_panel_per_case_and_is_a_png(tmp_path):
     assert tables.paper_figure(5, str(tmp_path), path) == 2
     with open(path, "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_claims_held_or_not_on_hand_made_results(tmp_path):
+    d1, d2 = tmp_path / "case1", tmp_path / "case2"
+    d1.mkdir(), d2.mkdir()
+    for run in range(3):
+        for metric, avg in [("fs", -40.0), ("ca", -30.0), ("qu", -11.0), ("mix", -10.0)]:
+            _result(d1, metric, run, run, [avg + run, avg + run])
+        for metric, escaped in [("n", True), ("mix", run > 0), ("ca", False), ("qu", False), ("fs", False)]:
+            _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0])
+    text = tables.claims({"1": str(d1), "2": str(d2)})
+    assert "- HELD: Case 1: IW-IES-Mix has the best" in text
+    assert "- HELD: Case 1: -Qu close to -Mix" in text
+    assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text      # N averages higher
+    assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 2/3" in text
+    _result(d1, "fs", 9, 9, [0.0, 0.0])                                 # FS now beats CA
+    assert "- NOT HELD: Case 1: -Qu close to -Mix" in tables.claims({"1": str(d1)})
