@@ -226,6 +226,7 @@ def _init_worker(make_env):
         signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
     except ValueError:                                  # not the main thread (a Ray actor's)
         pass
+    noise_table()                                       # built here, not in the first generation
     _make_env, _envs = make_env, [make_env()]
 
 
