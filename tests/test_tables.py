@@ -97,5 +97,5 @@ def test_claims_held_or_not_on_hand_made_results(tmp_path):
     assert "- HELD: Case 1: -Qu close to -Mix" in text
     assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text      # N averages higher
     assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 2/3" in text
-    _result(d1, "fs", 9, 9, [0.0, 0.0])                                 # FS now beats CA
+    _result(d1, "fs", 9, 9, [20.0, 20.0])                               # FS now beats CA
     assert "- NOT HELD: Case 1: -Qu close to -Mix" in tables.claims({"1": str(d1)})
