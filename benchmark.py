@@ -1,24 +1,32 @@
 """Speed of one ES generation at the paper's settings, measured in one run (not a test).
 
-    python benchmark.py                 # Cases I and II, --workers 1 and 2
+    python benchmark.py                 # Cases I and II, --workers 1 and 2, both paths
     python benchmark.py --generations 50 --cases 1
     python benchmark.py --robots swimmer hopper halfcheetah --cases
+    python benchmark.py --shares --cases    # where a rollout's time goes, per environment
+    python benchmark.py --ray halfcheetah --cases   # Ray's Pool against multiprocessing's
     python benchmark.py --machine --cases   # noise table, parallel slowdown, GIL switch interval
+    python benchmark.py --protocol --cases  # CPU-hours of the paper's whole protocol
 
-Prints, per case and worker count, seconds per generation of nes.evolve with IW-IES-Mix
-weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the speed-up against
-the authors' code (measured on this kind of machine at Case I's settings: 0.60 s per
-generation with 1 worker, 0.40 s with 2), and the share of a generation spent outside
-the rollouts: rebuilding noise, weights, the update and the transfer to and from workers.
-"Inside rollouts" is the time the slowest worker of each generation spent evaluating its
-share of the population (Evaluator.busy_seconds, measured in the worker); the rest is the
-parent's noise, weights and update, the transfer, and waiting.  Two processes on this
-machine run each about 25% slower than one alone (shared caches), which no pool can fix.
+Prints, per case, worker count and path (lockstep: nes.rollouts, the default; readable:
+nes.rollout per episode, Evaluator(lockstep=False)), seconds per generation of nes.evolve
+with IW-IES-Mix weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the
+speed-up against the authors' code (measured on this kind of machine at Case I's
+settings: 0.60 s per generation with 1 worker, 0.40 s with 2, 0.35 s with their default
+16), and the share of a generation spent outside the rollouts: rebuilding noise,
+weights, the update and the transfer to and from workers.  "Inside rollouts" is the
+time the slowest worker of each generation spent evaluating its share of the population
+(Evaluator.busy_seconds, measured in the worker); the rest is the parent's noise,
+weights and update, the transfer, and waiting.  Two processes on this machine run each
+13 to 28% slower than one alone (shared caches), which no pool can fix.
 
 For the robots it prints the microseconds per environment step against a bare
 `mujoco.mj_step` loop with the same frame skip (the ratio is the environment's overhead),
 and seconds per generation at each worker count with the speed-up of the last over the
-first.
+first.  --shares splits the wall time of a worker's share of rollouts (9 episodes) into
+the physics (mujoco.mj_step, or pymunk's segment queries for navigation), the rest of
+env.step, and the policy (forward pass and loop), by timing wrappers around each.
+All times are wall-clock; ratios printed by one run are what holds on a loaded machine.
 """
 import argparse
 import functools
@@ -30,7 +38,7 @@ import envs_nav
 import nes
 import weights
 
-AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40}           # their Case I numbers (NOTES.md, issue 2)
+AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40, 16: 0.35}  # their Case I numbers (NOTES.md, issues 2, 6)
 
 
 class Mix:                                      # the temperature settings of Case II
@@ -70,9 +78,10 @@ def time_outside_parts(env, task, theta, keys, sigma=0.05, repeats=20):
     return parts
 
 
-def time_generation(make_env, task, theta, workers, generations, weight_fn=None):
-    """(seconds per generation, seconds of it the slowest worker spent evaluating)."""
-    with nes.Evaluator(make_env, workers) as ev:
+def time_generation(make_env, task, theta, workers, generations, weight_fn=None, **kw):
+    """(seconds per generation, seconds of it the slowest worker spent evaluating).
+    kw: Evaluator's keywords (pool, lockstep)."""
+    with nes.Evaluator(make_env, workers, **kw) as ev:
         nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)       # warm up
         ev.busy_seconds.clear()
         start = time.perf_counter()
@@ -111,12 +120,13 @@ def time_robot_steps(robot, steps=2000):
     return best_env * 1e6, best_bare * 1e6
 
 
-def time_robot_generation(robot, workers, generations):
+def time_robot_generation(robot, workers, generations, **kw):
+    """Seconds per generation of plain NES on `robot`; kw: Evaluator's keywords."""
     import envs_mujoco
     env = envs_mujoco.make(robot)
     theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
                            np.random.default_rng(0))
-    with nes.Evaluator(functools.partial(envs_mujoco.make, robot), workers) as ev:
+    with nes.Evaluator(functools.partial(envs_mujoco.make, robot), workers, **kw) as ev:
         nes.evolve(ev, theta, np.array([0.5]), 1, 1e-3, 0.05, 16, (0, 1, 0))      # warm up
         start = time.perf_counter()
         nes.evolve(ev, theta, np.array([0.5]), generations, 1e-3, 0.05, 16, (0, 1, 0))
@@ -124,29 +134,146 @@ def time_robot_generation(robot, workers, generations):
 
 
 def robots(names, workers, generations):
-    print(f"{'robot':>11} {'us/step':>8} {'bare':>8} {'ratio':>6}   s/gen at workers "
+    print(f"{'robot':>11} {'us/step':>8} {'bare':>8} {'ratio':>6}   {'path':>8}   s/gen at workers "
           + ", ".join(map(str, workers)) + "   speed-up")
     for robot in names:
         env_us, bare_us = time_robot_steps(robot)
-        per_gen = [time_robot_generation(robot, w, generations) for w in workers]
-        gens = ", ".join(f"{t:.4f}" for t in per_gen)
-        print(f"{robot:>11} {env_us:8.1f} {bare_us:8.1f} {env_us / bare_us:6.2f}   {gens}"
-              f"   {per_gen[0] / per_gen[-1]:.2f}x")
+        for path, lockstep in (("readable", False), ("lockstep", True)):
+            per_gen = [time_robot_generation(robot, w, generations, lockstep=lockstep) for w in workers]
+            gens = ", ".join(f"{t:.4f}" for t in per_gen)
+            head = f"{robot:>11} {env_us:8.1f} {bare_us:8.1f} {env_us / bare_us:6.2f}" if lockstep is False \
+                else " " * 35
+            print(f"{head}   {path:>8}   {gens}   {per_gen[0] / per_gen[-1]:.2f}x")
 
 
-def _rollouts_alone(n):
-    """ms per Case I rollout of a fixed theta, n rollouts in this process."""
-    env, task, theta, _ = population(1)
-    env.set_task(task)
+# ---------------------------------------------------------------- where a rollout's time goes
+class Clock:
+    """Seconds spent inside the callables it wraps, added up."""
+
+    def __init__(self):
+        self.seconds = 0.0
+
+    def wrap(self, fn):
+        def timed(*args, **kw):
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kw)
+            finally:
+                self.seconds += time.perf_counter() - start
+        return timed
+
+
+class TimedModule:
+    """Stands in for a module, timing one of its functions (here: mujoco.mj_step)."""
+
+    def __init__(self, module, name, clock):
+        self._module, self._name, self._fn = module, name, clock.wrap(getattr(module, name))
+
+    def __getattr__(self, attr):
+        return self._fn if attr == self._name else getattr(self._module, attr)
+
+
+def make_env_of(name):
+    if str(name).isdigit():
+        return functools.partial(envs_nav.make, int(name))
+    import envs_mujoco
+    return functools.partial(envs_mujoco.make, name)
+
+
+def rollout_shares(name, lockstep, K=9, repeats=5):
+    """(seconds per episode, share in the physics, share in the rest of env.step, share
+    in the policy and loop) over `repeats` rounds of K episodes of theta +- sigma eps,
+    the share of one of 2 workers at m = 16."""
+    make_env = make_env_of(name)
+    envs = [make_env() for _ in range(K)]
+    od, ad = envs[0].observation_space.shape[0], envs[0].action_space.shape[0]
+    theta = nes.init_theta(od, ad, np.random.default_rng(0))
+    eps = [nes.perturbation((0, 9, 0, 0, k), theta.size) for k in range(K // 2)]
+    thetas = np.array([theta] + [theta + s * 0.05 * e for e in eps for s in (1, -1)])
+    task = envs[0].sample_task(np.random.default_rng(1))
+    physics, stepping = Clock(), Clock()
+    patched = []
+    for env in envs:
+        env.set_task(task)
+        env.step = stepping.wrap(env.step)
+        if hasattr(env, "space"):                         # navigation: pymunk's queries
+            env.space.segment_query_first = physics.wrap(env.space.segment_query_first)
+    if not hasattr(envs[0], "space"):                     # robots: mujoco.mj_step
+        import envs_mujoco
+        patched = [envs_mujoco, envs_mujoco.mujoco]
+        envs_mujoco.mujoco = TimedModule(envs_mujoco.mujoco, "mj_step", physics)
+    try:
+        nes.rollouts(envs, thetas, 0) if lockstep else [nes.rollout(envs[0], t, 0) for t in thetas]
+        physics.seconds = stepping.seconds = 0.0                        # after a warm-up
+        start = time.perf_counter()
+        for r in range(repeats):
+            if lockstep:
+                nes.rollouts(envs, thetas, r)
+            else:
+                for t in thetas:
+                    nes.rollout(envs[0], t, r)
+        total = time.perf_counter() - start
+    finally:
+        if patched:
+            patched[0].mujoco = patched[1]
+    return (total / (K * repeats), physics.seconds / total,
+            (stepping.seconds - physics.seconds) / total, 1 - stepping.seconds / total)
+
+
+def shares(names):
+    print("share of rollout wall time (9 episodes, one worker's share at m = 16):")
+    print(f"{'env':>11} {'path':>8} {'ms/episode':>10} {'physics':>8} {'env rest':>8} {'policy':>8}"
+          "   (physics: mj_step, or pymunk segment queries)")
+    for name in names:
+        for path, lockstep in (("readable", False), ("lockstep", True)):
+            per, phys, rest, policy = rollout_shares(name, lockstep)
+            label = f"case {name}" if str(name).isdigit() else name
+            print(f"{label:>11} {path:>8} {per * 1e3:10.3f} {phys:8.1%} {rest:8.1%} {policy:8.1%}")
+
+
+# ---------------------------------------------------------------- Ray against multiprocessing
+def ray_against_mp(robot, generations, rounds=3):
+    """s/gen of `robot` at 2 workers on Ray's Pool and on multiprocessing's, alternating
+    (Ray is started once, before the first timing)."""
+    import ray
+    start = time.perf_counter()
+    with nes.Evaluator(make_env_of(robot), 2, pool="ray"):      # starts a local Ray
+        pass
+    print(f"Ray and a first Pool started in {time.perf_counter() - start:.1f} s")
+    times = {"mp": [], "ray": []}
+    for _ in range(rounds):
+        for pool in times:
+            times[pool].append(time_robot_generation(robot, 2, generations, pool=pool))
+    mp, on_ray = np.median(times["mp"]), np.median(times["ray"])
+    print(f"{robot}, 2 workers, median of {rounds}: mp {mp:.4f} s/gen, ray {on_ray:.4f} s/gen, "
+          f"ray / mp = {on_ray / mp:.2f}")
+    ray.shutdown()
+
+
+def _rollouts_alone(args):
+    """ms per rollout of a fixed theta in `name` (a case or robot), n rollouts in this process."""
+    name, n = args
+    env = make_env_of(name)()
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng(0))
+    env.set_task(env.sample_task(np.random.default_rng(1)))
     start = time.perf_counter()
     for _ in range(n):
         nes.rollout(env, theta, 0)
     return (time.perf_counter() - start) / n * 1e3
 
 
+def two_process_slowdown(name, n):
+    """(ms per rollout alone, ms per rollout in each of two processes at once)."""
+    import multiprocessing
+    alone = _rollouts_alone((name, n))
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        both = pool.map(_rollouts_alone, [(name, n)] * 2)
+    return alone, float(np.mean(both))
+
+
 def machine(repeats=3):
     """The three facts README's Speed section rests on, measured here."""
-    import multiprocessing
     import sys
     nes.noise_table()
     n = 2000
@@ -159,11 +286,12 @@ def machine(repeats=3):
         nes.perturbation((1, 2, 3, 4, 5), 17154)
     table = (time.perf_counter() - start) / n * 1e6
     print(f"one perturbation (d = 17,154): {fresh:.0f} us of fresh normals, {table:.1f} us from the table")
-    alone = _rollouts_alone(200)
-    with multiprocessing.get_context("fork").Pool(2) as pool:
-        both = pool.map(_rollouts_alone, [200, 200])
-    print(f"Case I rollout: {alone:.2f} ms in one process alone, "
-          f"{np.mean(both):.2f} ms each in two at once ({np.mean(both) / alone - 1:+.0%})")
+    for name, n in (("1", 200), ("halfcheetah", 40)):
+        alone, both = two_process_slowdown(name, n)
+        label = "Case I" if name == "1" else name
+        print(f"{label} rollout: {alone:.2f} ms in one process alone, "
+              f"{both:.2f} ms each in two at once ({both / alone - 1:+.0%}); at most "
+              f"{2 * alone / both:.2f}x from 2 workers")
     env, task, theta, keys = population(1)
     with nes.Evaluator(functools.partial(envs_nav.make, 1), 2) as ev:   # sets 1 ms itself
         for _ in range(5):
@@ -181,6 +309,95 @@ def machine(repeats=3):
                       "outside the slowest worker's evaluation")
 
 
+# ---------------------------------------------------------------- the whole protocol
+# Tables II-VII: (case tag, methods), 10 environment changes x 3 seeds each (tables.TABLES);
+# '1-disc' is Table III's discrepancy study (IW-IES-Mix and the four baselines).
+IWIES = ("fs", "ca", "n", "qu", "mix")
+BASELINES = ("robust", "so-cma", "hist", "es-maml")
+PROTOCOL = [(c, IWIES + BASELINES) for c in ("1", "2", "3", "swimmer", "hopper", "halfcheetah")] \
+    + [("1-disc", ("mix",) + BASELINES)]
+
+
+def cpu_per_episode(name, policy=nes.mlp_policy, init=nes.init_theta, n=20):
+    """CPU seconds per readable episode (process time: what a CPU-hour counts)."""
+    env = make_env_of(name)()
+    theta = init(env.observation_space.shape[0], env.action_space.shape[0], np.random.default_rng(0))
+    nes.rollout(env, theta, 0, policy)
+    start = time.process_time()
+    for i in range(n):
+        nes.rollout(env, theta, i, policy)
+    return (time.process_time() - start) / n
+
+
+def cpu_per_generation(name, generations):
+    """CPU seconds per generation of the lockstep path at 1 worker, pop 16."""
+    env = make_env_of(name)()
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng(0))
+    task = env.sample_task(np.random.default_rng(1))
+    with nes.Evaluator(make_env_of(name)) as ev:
+        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0))
+        start = time.process_time()
+        nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0))
+        return (time.process_time() - start) / (generations + 1 / 17)
+
+
+def method_cpu_seconds(method, P, G, gen, episode, hist_episode, changes=10, pop=16):
+    """CPU seconds of one seed of `method` on one case (see run.py and baselines.py):
+    IW-IES: pre-train P generations (shared by the five variants, counted with each here
+    and removed by protocol()), then G per change; the baselines pre-train G generations
+    over the distribution, then G per change from the universal policy.  SO-CMA's search
+    and ES-MAML's meta-training run the readable path: 16 and m (m + 1) + 1 = 273 episodes
+    a generation; Hist is the LSTM, every episode on the readable path."""
+    if method in IWIES:
+        return P * gen + changes * G * gen
+    if method == "robust":
+        return G * gen + changes * G * gen
+    if method == "so-cma":
+        return G * gen + changes * G * pop * episode
+    if method == "hist":
+        return (1 + changes) * G * (pop + 1) * hist_episode
+    if method == "es-maml":
+        return G * (pop * (pop + 1) + 1) * episode + changes * G * gen
+    raise ValueError(method)
+
+
+def protocol(generations, seeds=3, cluster=64):
+    """CPU-hours of Tables II-VII at the paper's generation counts (run.CASE_DEFAULTS),
+    from per-generation and per-episode CPU costs measured here, and wall-clock on this
+    machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
+    import baselines
+    import run
+    print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode")
+    cost = {}
+    for case in sorted({c.replace("-disc", "") for c, _ in PROTOCOL}, key=str):
+        gen = cpu_per_generation(case, generations)
+        ep = cpu_per_episode(case)
+        hist = cpu_per_episode(case, baselines.hist_policy, baselines.init_hist, n=5)
+        cost[case] = gen, ep, hist
+        print(f"{case:>11}: {gen * 1e3:8.2f} ms/gen {ep * 1e3:8.3f} ms/episode {hist * 1e3:8.2f} ms/Hist episode"
+              f" (Hist {hist / ep:.0f}x)")
+    total, longest, rows = 0.0, 0.0, []
+    for tag, methods in PROTOCOL:
+        case = tag.replace("-disc", "")
+        d = run.CASE_DEFAULTS[case]
+        P, G = d["pretrain_generations"], d["generations"]
+        secs = {m: method_cpu_seconds(m, P, G, *cost[case]) for m in methods}
+        shared = (len([m for m in methods if m in IWIES]) - 1) * P * cost[case][0]
+        per_seed = sum(secs.values()) - shared           # one pre-training for the IW-IES variants
+        longest = max(longest, max(secs.values()))
+        total += seeds * per_seed
+        rows.append((tag, P, G, per_seed))
+    print(f"\n{'case':>11} {'P':>5} {'G':>5}  CPU-hours for {seeds} seeds x 10 changes")
+    for tag, P, G, per_seed in rows:
+        print(f"{tag:>11} {P:5d} {G:5d}  {seeds * per_seed / 3600:8.2f}")
+    alone, both = two_process_slowdown("1", 100)
+    print(f"{'all':>11} {'':>5} {'':>5}  {total / 3600:8.2f} CPU-hours")
+    print(f"this machine, 2 runs at once ({both / alone - 1:+.0%} each): {total * both / alone / 2 / 3600:.1f} h wall-clock")
+    print(f"{cluster} cores, one run per core: {max(total / cluster, longest) / 3600:.2f} h wall-clock "
+          f"(the longest single run, one method and seed: {longest / 3600:.2f} h, bounds it)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -191,14 +408,25 @@ def main():
                         choices=["swimmer", "hopper", "halfcheetah"])
     parser.add_argument("--machine", action="store_true",
                         help="noise-table cost, two-process slowdown, switch-interval A/B")
+    parser.add_argument("--shares", action="store_true",
+                        help="where rollout time goes: physics, env.step's rest, policy")
+    parser.add_argument("--ray", metavar="ROBOT", help="Ray's Pool against multiprocessing's on ROBOT")
+    parser.add_argument("--protocol", action="store_true",
+                        help="CPU-hours of the paper's whole protocol, from measured costs")
     args = parser.parse_args()
     if args.machine:
         machine()
+    if args.shares:
+        shares(["1", "2", "3", "swimmer", "hopper", "halfcheetah"])
+    if args.ray:
+        ray_against_mp(args.ray, max(5, args.generations // 5))
+    if args.protocol:
+        protocol(max(5, args.generations // 5))
     if args.robots:
         robots(args.robots, args.workers, max(5, args.generations // 5))
     if not args.cases:
         return
-    print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'vs authors':>10} {'outside rollouts':>16}"
+    print(f"{'case':>4} {'path':>8} {'workers':>7} {'s/gen':>8} {'vs authors':>10} {'outside rollouts':>16}"
           f"   (parent: noise, weights, update, ms)")
     nes.noise_table()                              # built once, outside every timing
     for case in args.cases:
@@ -206,14 +434,21 @@ def main():
         weight_fn = weights.make_weight_fn("mix", np.zeros((env.horizon, 2)), Mix)
         parts = time_outside_parts(env, task, theta, keys)
         make_env = functools.partial(envs_nav.make, case)
-        for w in args.workers:
-            per_gen, inside = time_generation(make_env, task, theta, w, args.generations, weight_fn)
-            outside = 1 - inside / per_gen
-            ref = AUTHORS_S_PER_GEN.get(w)
-            speedup = f"{ref / per_gen:9.1f}x" if ref else f"{'-':>10}"
-            ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())
-            print(f"{case:>4} {w:>7} {per_gen:8.4f} {speedup} {outside:15.1%}   ({ms})")
-    print("\nvs authors: their Case I s/gen at the same worker count divided by ours.")
+        for path, lockstep in (("readable", False), ("lockstep", True)):
+            per = []
+            for w in args.workers:
+                per_gen, inside = time_generation(make_env, task, theta, w, args.generations,
+                                                  weight_fn, lockstep=lockstep)
+                per.append(per_gen)
+                outside = 1 - inside / per_gen
+                ref = AUTHORS_S_PER_GEN.get(w)
+                speedup = f"{ref / per_gen:9.1f}x" if ref else f"{'-':>10}"
+                ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())
+                print(f"{case:>4} {path:>8} {w:>7} {per_gen:8.4f} {speedup} {outside:15.1%}   ({ms})")
+            print(f"{'':>4} {path:>8} workers {args.workers[-1]} over {args.workers[0]}: "
+                  f"{per[0] / per[-1]:.2f}x")
+    print("\nvs authors: their Case I s/gen at the same worker count divided by ours "
+          f"(theirs at 16 workers: {AUTHORS_S_PER_GEN[16]} s).")
 
 
 if __name__ == "__main__":
