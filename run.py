@@ -2,11 +2,15 @@
 
     python run.py --case 1 --metric qu          # Case I, IW-IES-Qu, the paper's settings
     python run.py --case 2 --metric all         # the five methods of Table IV on Case II
+    python run.py --case 2 --baseline all       # the four baselines of Table II (baselines.py)
+    python run.py --table 4                     # the paper's protocol for Table IV, then the table
 
 t = 1: plain NES in the original environment M_1 gives theta*_1 and b(pi_theta*_1)
 (cached on disk).  t >= 2: the environment changes to M_t and theta is adapted from
 theta*_{t-1} with the chosen metric; `--changes K` chains M_1 -> ... -> M_{K+1}.
 Writes one JSON file per (case, metric, change, seed) and a PNG learning curve to --out.
+The protocol (--runs/--seeds, --table N, --figure N) runs every (case, method, run, seed)
+as its own job with its own files, skips what is on disk, and reports through tables.py.
 """
 import argparse
 import dataclasses
