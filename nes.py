@@ -106,35 +106,34 @@ def rollouts(envs, thetas, seed):
     """The MLP's episodes of thetas (K, d) in lockstep, thetas[k] on envs[k]: the same
     [(return, behaviour)] as [rollout(env, theta, seed) for ...], bit for bit, faster.
 
-    Each step is one batched forward pass per layer into preallocated buffers instead of
-    K separate ones.  Exact: np.matmul over the stack (K, 1, fan_in) @ (K, fan_in, fan_out)
-    calls the same BLAS routine (gemv) on the same numbers per instance as mlp's
-    obs @ W, and the bias, ReLU, tanh and bound are elementwise.  A finished instance
-    is no longer stepped; its row keeps being computed (on its last observation) and ignored."""
-    K = len(envs)
+    Each step is one batched forward pass per layer, into preallocated buffers, over the
+    episodes still running (restacked when one ends) instead of K separate passes.  Exact:
+    np.matmul over the stack (k, 1, fan_in) @ (k, fan_in, fan_out) calls the same BLAS
+    routine (gemv) on the same numbers per instance as mlp's obs @ W, and the bias, ReLU,
+    tanh and bound are elementwise."""
     obs_dim, act_dim = envs[0].observation_space.shape[0], envs[0].action_space.shape[0]
-    layers = stacked_layers(thetas, obs_dim, act_dim)
-    x = np.empty((K, 1, obs_dim))                                     # (K, 1, obs_dim)
-    hs = [np.empty((K, 1, o)) for _, o in layer_shapes(obs_dim, act_dim)]
     bound = envs[0].action_space.high
-    for k, env in enumerate(envs):
-        x[k, 0] = env.reset(seed=seed)[0]
-    totals, running = [0.0] * K, list(range(K))
+    obs = [env.reset(seed=seed)[0] for env in envs]
+    totals, running, batch = [0.0] * len(envs), list(range(len(envs))), None
     while running:
+        if running != batch:                    # the first step, or an episode ended
+            batch = running
+            layers = stacked_layers(thetas[batch], obs_dim, act_dim)    # (k, ...) stacks
+            x = np.array([obs[k] for k in batch], dtype=float)[:, None]  # (k, 1, obs_dim)
+            hs = [np.empty((len(batch), 1, o)) for _, o in layer_shapes(obs_dim, act_dim)]
         h = x
-        for (W, b), out in zip(layers[:-1], hs):                        # as mlp, K at once
+        for (W, b), out in zip(layers[:-1], hs):                        # as mlp, k at once
             h = np.maximum(np.add(np.matmul(h, W, out=out), b, out=out), 0.0, out=out)
         (W, b), a = layers[-1], hs[-1]
         np.tanh(np.add(np.matmul(h, W, out=a), b, out=a), out=a)
-        a *= bound                                                      # (K, 1, act_dim)
-        still = []
-        for k in running:
-            obs, reward, terminated, truncated, _ = envs[k].step(a[k, 0])
+        a *= bound                                                      # (k, 1, act_dim)
+        running = []
+        for j, k in enumerate(batch):
+            obs[k], reward, terminated, truncated, _ = envs[k].step(a[j, 0])
             totals[k] += reward
             if not (terminated or truncated):
-                x[k, 0] = obs
-                still.append(k)
-        running = still
+                x[j, 0] = obs[k]
+                running.append(k)
     return [(total, env.behaviour()) for total, env in zip(totals, envs)]
 
 
@@ -258,20 +257,21 @@ def _episodes_lockstep(envs, shared, jobs):
     """[_episodes(env, shared, job) for job in jobs], every episode on its own environment
     of `envs` (one per episode), all in lockstep (`rollouts`): the same numbers."""
     theta, sigma, seed, _ = shared
-    thetas, tasks, sizes = [], [], []
+    thetas, tasks, ends = [], [], []
     for key, task in jobs:
         if key is None:
-            thetas += [theta]
+            members = [theta]
         else:
             eps = perturbation(key, theta.size)
-            thetas += [theta + sigma * eps, theta - sigma * eps]     # as _episodes computes them
-        tasks += [task] * (len(thetas) - len(tasks))
-        sizes.append(len(thetas))
+            members = [theta + sigma * eps, theta - sigma * eps]    # as _episodes computes them
+        thetas += members
+        tasks += [task] * len(members)
+        ends.append(len(thetas))
     for env, task in zip(envs, tasks):
         env.set_task(task)
-    results = rollouts(envs, np.array(thetas), seed)
+    results = rollouts(envs, np.array(thetas), seed)                # thetas (K, d)
     return [([r for r, _ in results[i:j]], [b for _, b in results[i:j]])
-            for i, j in zip([0, *sizes], sizes)]
+            for i, j in zip([0, *ends], ends)]
 
 
 def _run(fn, shared, items, envs, make_env, lockstep):
@@ -304,8 +304,9 @@ def _ray_pool(processes, make_env):
             ray.init(runtime_env={"working_dir": here, "excludes": [".git", "results", "runs"]},
                      log_to_driver=False)
         else:
+            path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                     runtime_env={"env_vars": {"PYTHONPATH": here}})
+                     runtime_env={"env_vars": {"PYTHONPATH": path}})    # the actors import nes
     return Pool(processes, initializer=_init_worker, initargs=(make_env,))
 
 
