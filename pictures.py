@@ -138,7 +138,7 @@ def draw_world(ax, env, task, title):
         else:
             ax.add_patch(Polygon([tuple(v) for v in shape.get_vertices()], color="0.6", zorder=1))
     ax.plot(*env.start, "ks", ms=7, zorder=4)
-    ax.plot(*env.goal, "r*", ms=14, zorder=4)
+    ax.plot(*env.goal, "*", ms=15, mfc="none", mec="r", mew=1.5, zorder=4)   # hollow: paths show
     ax.annotate("S", env.start, xytext=(5, -12), textcoords="offset points")
     ax.annotate("G", env.goal, xytext=(6, 4), textcoords="offset points", color="r")
     ax.set(xlim=(-1, 1), ylim=(-1, 1), aspect="equal", title=title)

@@ -1,4 +1,5 @@
-"""Checkers for EXERCISES.md: `python -m exercises.check N` checks your exercises/exN.py.
+"""Checkers for EXERCISES.md: `python -m exercises.check N` (or `python exercises/check.py N`)
+checks your exercises/exN.py.
 
     python -m exercises.check 3               # your answer to exercise 3
     python -m exercises.check 3 --reference   # the reference answer (exercises/reference.py)
@@ -9,7 +10,11 @@ Each check_N(answer) takes the module (or any namespace) holding the answer.
 """
 import argparse
 import importlib
+import os
 import sys
+
+if __package__ in (None, ""):        # run as `python exercises/check.py N`: find the repository
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np
 
