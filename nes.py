@@ -291,10 +291,10 @@ def _run_chunk(args):
     return time.perf_counter() - start, out
 
 
-def _ray_pool(processes, make_env):
+def ray_pool(processes, initializer=None, initargs=()):
     """Ray's drop-in multiprocessing Pool (ray.util.multiprocessing.Pool) of `processes`
-    actors, each running _init_worker and then the same _run_chunk as a multiprocessing
-    worker.  Ray is started here if it is not running: on the cluster named by RAY_ADDRESS
+    actors, each running initializer(*initargs) (the Evaluator's: _init_worker) and then
+    the same functions as a multiprocessing worker.  Ray is started here if it is not running: on the cluster named by RAY_ADDRESS
     (this directory shipped as the workers' working_dir), else a local Ray on this machine."""
     import ray                              # optional: requirements-ray.txt
     from ray.util.multiprocessing import Pool
@@ -307,7 +307,7 @@ def _ray_pool(processes, make_env):
             path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      runtime_env={"env_vars": {"PYTHONPATH": path}})    # the actors import nes
-    return Pool(processes, initializer=_init_worker, initargs=(make_env,))
+    return Pool(processes, initializer=initializer, initargs=initargs)
 
 
 class Evaluator:
@@ -318,7 +318,7 @@ class Evaluator:
     whole run, and this process is the N-th worker: it evaluates the first share of the
     population while the pool evaluates the others, so the pool's round trip overlaps
     with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
-    'forkserver'.  pool: 'mp' (multiprocessing) or 'ray' (Ray's Pool, see _ray_pool; the
+    'forkserver'.  pool: 'mp' (multiprocessing) or 'ray' (Ray's Pool, see ray_pool; the
     same worker functions, the same results).  lockstep: evaluate each share with
     `rollouts` where it applies (the default MLP; other policies take the readable path);
     False always takes the readable path.  Use as a context manager so the pool never
@@ -346,7 +346,7 @@ class Evaluator:
             # them in promptly, which halves the pool's overhead per generation here.
             sys.setswitchinterval(1e-3)
             if pool == "ray":
-                self.pool = _ray_pool(workers - 1, make_env)
+                self.pool = ray_pool(workers - 1, _init_worker, (make_env,))
             else:
                 ctx = multiprocessing.get_context(start_method)
                 self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))

@@ -120,6 +120,9 @@ class Config:
     workers: int = arg(os.cpu_count() or 1, "worker processes (1 = in-process, no pool)")
     start_method: Optional[str] = arg(None, "multiprocessing start method (default: platform's)",
                                       choices=["fork", "spawn", "forkserver"])
+    pool: str = arg("mp", "worker pool: mp (multiprocessing) or ray (Ray's Pool on a local Ray "
+                    "or the cluster in RAY_ADDRESS; pip install -r requirements-ray.txt)",
+                    choices=["mp", "ray"])
     out: str = arg("runs", "directory for the results files and plots")
     cache: Optional[str] = arg(None, "directory of cached pre-trained theta* (default: OUT/cache)")
     runs: Optional[int] = arg(None, "the paper's protocol: R environment changes (paper: 10); "
@@ -167,12 +170,17 @@ def parse_config(argv=None):
         if getattr(cfg, name) is None:
             setattr(cfg, name, value)
     validate(cfg)
-    cfg.workers = min(cfg.workers, cfg.pop // 2 + 1)    # theta and m/2 pairs: no more jobs
+    if not is_protocol(cfg):     # one population: theta and m/2 pairs, so no more workers
+        cfg.workers = min(cfg.workers, cfg.pop // 2 + 1)
     if cfg.delta_rho_n is None:
         cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
     if cfg.delta_rho_q is None:
         cfg.delta_rho_q = 9 * cfg.rho_q / (cfg.decay_q * cfg.generations)
     return cfg
+
+
+def is_protocol(cfg):
+    return bool(cfg.table or cfg.figure or cfg.runs or cfg.seeds)
 
 
 def validate(cfg):
@@ -365,7 +373,7 @@ def run_baseline(cfg, method, make_env, record, log):
     --generations at --lr, the same noise keys as IW-IES's adaptation."""
     stream = (cfg.seed, 10 + baselines.BASELINES.index(method.name), 0)
     with nes.Evaluator(method.env_factory(make_env), cfg.workers, cfg.start_method,
-                       policy=method.policy) as ev:
+                       policy=method.policy, pool=cfg.pool) as ev:
         def compute():
             theta = method.init_theta(ev.env, np.random.default_rng(list(stream)))
             sampler = baselines.train_sampler(cfg.case, ev.env, cfg.discrepancy)
@@ -412,7 +420,7 @@ def run(cfg, log=print):
         saved.append(path)
 
     if metrics:
-        with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
+        with nes.Evaluator(make_env, cfg.workers, cfg.start_method, pool=cfg.pool) as evaluator:
             theta_star, b_star, _ = pretrained(cfg, evaluator, cfg.tasks[0], log)
             for metric in metrics:
                 theta, b = theta_star, b_star
@@ -479,7 +487,8 @@ def _protocol_job(args):
 def run_protocol(cfg, columns, root, log):
     """Run every job whose results are not all on disk.  With --workers N > 1 and more
     than one job, N jobs run at once, one process each (independent runs scale better
-    than splitting one population); a single job uses the workers for its population."""
+    than splitting one population, and fill a cluster with more cores than a population
+    has instances: --pool ray); a single job uses the workers for its population."""
     jobs = protocol_jobs(cfg, columns, root)
     todo = []
     for args in jobs:
@@ -491,7 +500,10 @@ def run_protocol(cfg, columns, root, log):
     log(f"protocol: {len(jobs)} jobs, {len(jobs) - len(todo)} already done, results in {root}")
     parallel = cfg.workers > 1 and len(todo) > 1
     todo = [a + ["--workers", "1" if parallel else str(cfg.workers)] for a in todo]
-    if parallel:
+    if parallel and cfg.pool == "ray":
+        pool = nes.ray_pool(min(cfg.workers, len(todo)))
+        done = pool.imap_unordered(_protocol_job, todo)
+    elif parallel:
         import signal
         pool = multiprocessing.get_context(cfg.start_method).Pool(
             min(cfg.workers, len(todo)), initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN))
@@ -513,7 +525,7 @@ def run_protocol(cfg, columns, root, log):
 def protocol(cfg, log):
     """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report."""
     import tables
-    root = os.path.join(cfg.out, "quick" if cfg.quick else "protocol")
+    root = os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
     if cfg.table == 5:
         return runtime(cfg, os.path.join(root, "table5"), log)
     if cfg.table:
@@ -576,7 +588,7 @@ def main(argv=None):
     cfg = parse_config(argv)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     try:
-        if cfg.table or cfg.figure or cfg.runs or cfg.seeds:
+        if is_protocol(cfg):
             protocol(cfg, log)
             return 0
         table, saved = run(cfg, log)

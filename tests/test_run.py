@@ -166,3 +166,16 @@ def test_protocol_killed_then_resumed_recomputes_nothing_finished(tmp_path):
     assert os.path.exists(os.path.join(results, "table4.md"))
     again = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert "4 jobs, 4 already done" in again.stdout and finished() == after
+
+
+def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path):
+    pytest.importorskip("ray", reason="ray is not installed (pip install -r requirements-ray.txt)")
+    outs = {}
+    for pool in ("ray", "mp"):
+        out = str(tmp_path / pool)
+        p = cli("--case", "1", "--runs", "2", "--metric", "qu", "--quick", "--workers", "2",
+                "--pool", pool, "--out", out, timeout=180)
+        assert p.returncode == 0, p.stderr
+        outs[pool] = sorted((os.path.basename(f), json.load(open(f))["returns"])
+                            for f in glob.glob(os.path.join(out, "quick", "case1", "*.json")))
+    assert len(outs["ray"]) == 2 and outs["ray"] == outs["mp"]
