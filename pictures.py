@@ -61,12 +61,6 @@ def telemetry(g, info, inv_rho):
 
 
 # ---------------------------------------------------------------- the runs
-def new_tasks(cfg, env):
-    """[M_1's task, M_2's task], drawn as run.run draws them (so the same environments)."""
-    rng = np.random.default_rng([cfg.seed if cfg.env_seed is None else cfg.env_seed, 4])
-    return [env.original_task(rng), env.sample_task(rng)]
-
-
 def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
           make_weight_fn=weights.make_weight_fn):
     """run.adapt for change 1 (same seed key, so the same run), watched by a monitor.
@@ -78,7 +72,6 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
     if metric not in LABELS:
         raise ValueError(f"pictures adapt from theta*: metric must be one of {list(LABELS)}")
     sched = run.Schedule(cfg)
-    weight_fn = make_weight_fn(metric, b_star, sched)
     out = dict(rows=[], thetas={}, populations={})
 
     def monitor(g, info):
@@ -87,9 +80,8 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
             out["thetas"][g] = info["theta"].copy()
             out["populations"][g] = dict(f=info["f"].copy(), b=info["b"].copy())
 
-    theta, out["returns"], _ = nes.evolve(
-        evaluator, theta_star, cfg.tasks[1], cfg.generations, cfg.lr, cfg.sigma, cfg.pop,
-        (cfg.seed, 1, 1), weight_fn=weight_fn, fitness=cfg.fitness, monitor=monitor)
+    theta, out["returns"], _, _ = run.adapt(cfg, evaluator, metric, theta_star, b_star, 1,
+                                            lambda msg: None, monitor, make_weight_fn)
     out["thetas"][cfg.generations] = theta
     return out
 
@@ -101,7 +93,7 @@ def experiment(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights
     Returns dict(tasks, theta_star, b_star, runs={metric: adapt's dict})."""
     log = log or (lambda msg: None)
     make_env = make_env or run.env_factory(cfg.case, cfg.horizon)
-    cfg.tasks = new_tasks(cfg, make_env())
+    cfg.tasks = run.draw_tasks(cfg, make_env())[:2]      # M_1 and M_2, as run.run draws them
     res = dict(tasks=cfg.tasks, runs={})
     with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
         theta_star, b_star, _ = run.pretrained(cfg, evaluator, cfg.tasks[0], log)

@@ -290,17 +290,19 @@ def progress(cfg, label, generations, log):
 
 
 # ---------------------------------------------------------------- the experiment
-def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
+def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log, monitor=None,
+          make_weight_fn=weights.make_weight_fn):
     """Adapt to M_{k+1} from theta*_k with `metric` (FS: from a random theta).
 
-    Returns theta, the per-generation returns, the final behaviour, and per-generation
+    monitor: passed to nes.evolve (pictures.py's telemetry); make_weight_fn(metric, b_prev,
+    schedule) -> weight_fn (the exercises pass their own).  Returns theta, the per-generation returns, the final behaviour, and per-generation
     population statistics (best instance return, novelty range, largest weight)."""
     if metric == "fs":
         env = evaluator.env
         theta_prev = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
                                     np.random.default_rng([cfg.seed, 2, k]))
     label = f"{METRIC_NAMES[metric]} change {k}/{cfg.changes}"
-    weight_fn = weights.make_weight_fn(metric, b_prev, Schedule(cfg))
+    weight_fn = make_weight_fn(metric, b_prev, Schedule(cfg))
     stats = dict(best_return=[], novelty_min=[], novelty_max=[], max_weight=[])
 
     def recorded(g, f, b):
@@ -313,7 +315,7 @@ def adapt(cfg, evaluator, metric, theta_prev, b_prev, k, log):
     theta, returns, b = nes.evolve(evaluator, theta_prev, cfg.tasks[k], cfg.generations, cfg.lr,
                                    cfg.sigma, cfg.pop, (cfg.seed, 1, k), weight_fn=recorded,
                                    progress=progress(cfg, label, cfg.generations, log),
-                                   fitness=cfg.fitness)
+                                   fitness=cfg.fitness, monitor=monitor)
     return theta, returns, b, stats
 
 
