@@ -89,6 +89,8 @@ class Config:
     baseline: Optional[str] = arg(None, "also (or, without --metric, only) run a baseline of "
                                   "Tables II, III, VI, VII: robust, so-cma, hist, es-maml, or all",
                                   choices=[*baselines.BASELINES, "all"])
+    universal_seed: Optional[int] = arg(None, "seed of the baselines' universal policy (default: "
+                                        "--seed; the protocol gives seed s's to all its runs)")
     discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
                             "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
@@ -372,8 +374,10 @@ def run_baseline(cfg, method, make_env, record, log):
     """A baseline of baselines.py: its universal policy, pre-trained over the distribution
     for --generations at --pretrain-lr (cached), is transferred to each new environment
     M_2, ..., M_{K+1} in turn (every change starts again from the universal policy), with
-    --generations at --lr, the same noise keys as IW-IES's adaptation."""
-    stream = (cfg.seed, 10 + baselines.BASELINES.index(method.name), 0)
+    --generations at --lr, the same noise keys as IW-IES's adaptation.  The universal
+    policy depends on --universal-seed (default --seed) only, not on the environments."""
+    useed = cfg.seed if cfg.universal_seed is None else cfg.universal_seed
+    stream = (useed, 10 + baselines.BASELINES.index(method.name), 0)
     with nes.Evaluator(method.env_factory(make_env), cfg.workers, cfg.start_method,
                        policy=method.policy, pool=cfg.pool) as ev:
         def compute():
@@ -383,7 +387,7 @@ def run_baseline(cfg, method, make_env, record, log):
                                              cfg, stream, progress(cfg, f"{method.label} pre-train",
                                                                    cfg.generations, log))
             return dict(theta=theta, returns=np.array(returns))
-        key = dict(baseline=method.name, case=cfg.case, discrepancy=cfg.discrepancy, seed=cfg.seed,
+        key = dict(baseline=method.name, case=cfg.case, discrepancy=cfg.discrepancy, seed=useed,
                    pop=cfg.pop, sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.generations,
                    lr=cfg.pretrain_lr, version=1)
         theta_u = cached(cfg, f"universal-{method.name}", key, compute, log,
@@ -459,7 +463,8 @@ QUICK = dict(generations=6, pretrain_generations=6, pop=4)
 def protocol_jobs(cfg, columns, root):
     """One run.py argument list per (column, run r, seed s): every method of the column on
     the environment change of run r (--env-seed r) with the ES seed r + 1000 s (so seed 0
-    of run r is exactly `run.py --seed r`)."""
+    of run r is exactly `run.py --seed r`); the baselines' universal policy is seed s's in
+    every run (--universal-seed s): it does not depend on the environment change."""
     R = cfg.runs or (2 if cfg.quick else 10)
     S = cfg.seeds or (1 if cfg.quick else 3)
     settings = dict(QUICK) if cfg.quick else {}
@@ -474,7 +479,7 @@ def protocol_jobs(cfg, columns, root):
                 "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
                 *[x for name, v in settings.items() for x in (f"--{name.replace('_', '-')}", str(v))]]
-        jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s)]
+        jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s), "--universal-seed", str(s)]
                  for r in range(R) for s in range(S)]
     return jobs
 
@@ -504,20 +509,25 @@ def run_protocol(cfg, columns, root, log):
     todo = [a + ["--workers", "1" if parallel else str(cfg.workers)] for a in todo]
     if parallel and cfg.pool == "ray":
         pool = nes.ray_pool(min(cfg.workers, len(todo)))
-        done = pool.imap_unordered(_protocol_job, todo)
     elif parallel:
         import signal
         pool = multiprocessing.get_context(cfg.start_method).Pool(
             min(cfg.workers, len(todo)), initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN))
-        done = pool.imap_unordered(_protocol_job, todo)
     else:
-        pool, done = None, map(_protocol_job, todo)
+        pool = None
+    value = lambda args, flag: args[args.index(flag) + 1]        # noqa: E731
+    # run 0's jobs first, to the end: they pre-train the universal policies later runs load
+    first = [a for a in todo if value(a, "--env-seed") == "0"]
+    batches = [first, [a for a in todo if a not in first]]
     try:
-        for i, (args, table, seconds) in enumerate(done, 1):
-            a = dict(zip(args[::2], args[1::2]))
-            cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
-            log(f"[{i}/{len(todo)}] {os.path.basename(a['--out'])} env-seed {a['--env-seed']} "
-                f"seed {a['--seed']}: {cells} ({seconds:.0f} s)")
+        i = 0
+        for batch in batches:
+            for args, table, seconds in (pool.imap_unordered(_protocol_job, batch) if pool
+                                         else map(_protocol_job, batch)):
+                i += 1
+                cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
+                log(f"[{i}/{len(todo)}] {os.path.basename(value(args, '--out'))} env-seed "
+                    f"{value(args, '--env-seed')} seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
     finally:
         if pool is not None:
             pool.terminate()
