@@ -437,7 +437,7 @@ def run(cfg, log=print):
     for name in methods:
         run_baseline(cfg, baselines.METHODS[name], make_env, record, log)
     if curves:
-        label = "+".join(x for x in (cfg.metric, cfg.baseline) if x not in (None, "none"))
+        label = "+".join([cfg.metric] * (cfg.metric != "none") + [f"baseline-{cfg.baseline}"] * bool(cfg.baseline))
         png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
         plot_curves(png, cfg, curves)
         saved.append(png)

@@ -113,7 +113,7 @@ def test_every_baseline_end_to_end_beside_iw_ies(case, tmp_path):
         r = load(out, case, name)
         assert r["metric"] == name and len(r["returns"]) == 3 and label in p.stdout
         assert r["tasks"] == load(out, case, "mix")["tasks"]       # the same new environment
-    assert os.path.getsize(os.path.join(out, f"case{case}_mix+all_seed0.png")) > 1000
+    assert os.path.getsize(os.path.join(out, f"case{case}_mix+baseline-all_seed0.png")) > 1000
 
 
 def test_baselines_same_returns_on_any_worker_count_and_cached_universal_policy(tmp_path):
@@ -124,6 +124,7 @@ def test_baselines_same_returns_on_any_worker_count_and_cached_universal_policy(
     for name in ("robust", "so-cma", "hist", "es-maml"):
         assert load(a, 1, name)["returns"] == load(b, 1, name)["returns"]
     assert not os.path.exists(os.path.join(a, "case1_qu_change1_seed0.json"))   # baselines only
+    assert os.path.exists(os.path.join(a, "case1_baseline-all_seed0.png"))
     p = cli(*args[:-1], "--baseline", "hist", "--out", a)
     assert "Hist's universal policy loaded" in p.stdout and "pre-train" not in p.stdout
 
