@@ -257,7 +257,10 @@ def paper_figure(n, where, path):
             ax.plot(x, mean, color=COLOURS[m], lw=1.3, label=f"{METHOD_NAMES[m]} ({len(c)})")
             ax.fill_between(x, lo, hi, color=COLOURS[m], alpha=0.2, lw=0)
         ax.set(title=case_name(tag), xlabel="generation", ylabel="return")
-        ax.legend(fontsize=7)
+        if ax.lines:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no results yet", ha="center", va="center", transform=ax.transAxes)
     fig.suptitle(f"Fig. {n} (ours): mean over environment changes, 95% bootstrap band")
     fig.tight_layout()
     tmp = f"{path}.tmp{os.getpid()}.png"
