@@ -245,7 +245,7 @@ def paper_figure(n, where, path):
     import matplotlib.pyplot as plt
     panels = FIGURES[n]
     dirs = column_dirs(where, [tag for tag, _ in panels])
-    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(6.5, 5 * len(panels)), 3.8), squeeze=False)
     for ax, (tag, methods) in zip(axes[0], panels):
         results = load(dirs[tag]) if tag in dirs else []
         for m in methods:
@@ -261,7 +261,7 @@ def paper_figure(n, where, path):
             ax.legend(fontsize=7)
         else:
             ax.text(0.5, 0.5, "no results yet", ha="center", va="center", transform=ax.transAxes)
-    fig.suptitle(f"Fig. {n} (ours): mean over environment changes, 95% bootstrap band")
+    fig.suptitle(f"Fig. {n} (ours): mean over environment changes, 95% bootstrap band", fontsize=10)
     fig.tight_layout()
     tmp = f"{path}.tmp{os.getpid()}.png"
     fig.savefig(tmp, dpi=110)
