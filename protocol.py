@@ -1,0 +1,149 @@
+"""The paper's statistical protocol (Section IV-A): R environment changes x S seeds per
+method, one results file each, and the paper's tables and figures from them.
+
+    python run.py --table 4            # run what is missing for Table IV, then print it
+    python run.py --figure 3 --quick   # a smoke run of Fig. 3
+    python run.py --case 2 --metric all --runs 10 --seeds 3
+
+Every (case, method, run, seed) is one `run.py` job with its own files under
+OUT/protocol/case{C}/ (OUT/quick/ with --quick); a job whose files exist is skipped, so
+an interrupted protocol resumes where it stopped.  Reporting is tables.py's.
+"""
+import multiprocessing
+import os
+import time
+
+import numpy as np
+
+import baselines
+import nes
+import tables
+import weights
+from run import METHOD_NAMES, methods_of, missing, parse_config, run, tag
+
+PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
+           "fitness", "schedule", "mixing", "distance", "start_method")
+QUICK = dict(generations=6, pretrain_generations=6, pop=4)
+
+
+def flags(settings):
+    """{name: value} -> ["--name", "value", ...] for run.py."""
+    return [x for name, v in settings.items() for x in (f"--{name.replace('_', '-')}", str(v))]
+
+
+def protocol_jobs(cfg, columns, root):
+    """One run.py argument list per (column, run r, seed s): every method of the column on
+    the environment change of run r (--env-seed r) with the ES seed r + 1000 s (so seed 0
+    of run r is exactly `run.py --seed r`); the baselines' universal policy is seed s's in
+    every run (--universal-seed s): it does not depend on the environment change."""
+    R = cfg.runs or (2 if cfg.quick else 10)
+    S = cfg.seeds or (1 if cfg.quick else 3)
+    settings = dict(QUICK) if cfg.quick else {}
+    settings.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
+    jobs = []
+    for column, methods in columns:
+        case = column[:-5] if column.endswith("-disc") else column
+        metrics = [m for m in methods if m in weights.METRICS]
+        bases = [m for m in methods if m in baselines.BASELINES]
+        args = ["--case", case, "--out", os.path.join(root, f"case{column}"), "--resume", "--quiet",
+                "--cache", os.path.join(root, "cache"), *(["--discrepancy"] if column != case else []),
+                "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
+                *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
+                *flags(settings)]
+        jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s), "--universal-seed", str(s)]
+                 for r in range(R) for s in range(S)]
+    return jobs
+
+
+def _protocol_job(args):
+    cfg = parse_config(args)
+    start = time.perf_counter()
+    table, _ = run(cfg, log=lambda *a: None)
+    return args, table, time.perf_counter() - start
+
+
+def run_protocol(cfg, columns, root, log):
+    """Run every job whose results are not all on disk.  With --workers N > 1 and more
+    than one job, N jobs run at once, one process each (independent runs scale better
+    than splitting one population, and fill a cluster with more cores than a population
+    has instances: --pool ray); a single job uses the workers for its population."""
+    jobs = protocol_jobs(cfg, columns, root)
+    todo = []
+    for args in jobs:
+        c = parse_config(args)
+        if missing(c, sum(methods_of(c), ())):
+            todo.append(args)
+    log(f"protocol: {len(jobs)} jobs, {len(jobs) - len(todo)} already done, results in {root}")
+    parallel = cfg.workers > 1 and len(todo) > 1
+    todo = [a + ["--workers", "1" if parallel else str(cfg.workers)] for a in todo]
+    if parallel and cfg.pool == "ray":
+        pool = nes.ray_pool(min(cfg.workers, len(todo)))
+    elif parallel:
+        import signal
+        pool = multiprocessing.get_context(cfg.start_method).Pool(
+            min(cfg.workers, len(todo)), initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN))
+    else:
+        pool = None
+    value = lambda args, flag: args[args.index(flag) + 1]        # noqa: E731
+    # run 0's jobs first, to the end: they pre-train the universal policies later runs load
+    first = [a for a in todo if value(a, "--env-seed") == "0"]
+    batches = [first, [a for a in todo if a not in first]]
+    try:
+        i = 0
+        for batch in batches:
+            for args, table, seconds in (pool.imap_unordered(_protocol_job, batch) if pool
+                                         else map(_protocol_job, batch)):
+                i += 1
+                cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
+                log(f"[{i}/{len(todo)}] {os.path.basename(value(args, '--out'))} env-seed "
+                    f"{value(args, '--env-seed')} seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+
+
+def main(cfg, log):
+    """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report."""
+    root = os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
+    if cfg.table == 5:
+        return runtime(cfg, os.path.join(root, "table5"), log)
+    if cfg.table:
+        columns = [(column, tables.TABLES[cfg.table][1]) for column in tables.TABLES[cfg.table][0]]
+    elif cfg.figure:
+        columns = tables.FIGURES[cfg.figure]
+    else:
+        columns = [(tag(cfg), list(sum(methods_of(cfg), ())))]
+    run_protocol(cfg, columns, root, log)
+    if cfg.figure:
+        path = os.path.join(root, f"figure{cfg.figure}.png")
+        tables.paper_figure(cfg.figure, root, path)
+        print(f"saved {path}")
+        return
+    if cfg.table:
+        text = f"Table {cfg.table} (ours beside the paper's)\n\n" + tables.paper_table(cfg.table, root)
+        path = os.path.join(root, f"table{cfg.table}.md")
+    else:
+        text = tables.markdown([os.path.join(root, f"case{tag(cfg)}")])
+        path = os.path.join(root, f"case{tag(cfg)}.md")
+    with open(path, "w") as fh:
+        fh.write(text + "\n")
+    print(text + f"\n\nsaved {path}")
+
+
+def runtime(cfg, root, log):
+    """Table V: seconds of one Case I adaptation per IW-IES variant at 1, 2, ... workers
+    (up to the cores present), one after another so the timings do not compete."""
+    settings = dict(QUICK) if cfg.quick else {}
+    for w in range(1, (os.cpu_count() or 1) + 1):
+        for metric in ("ca", "n", "qu", "mix"):
+            args = ["--case", "1", "--metric", metric, "--workers", str(w), "--resume", "--quiet",
+                    "--out", os.path.join(root, f"workers{w}"), "--cache", os.path.join(root, "cache"),
+                    *flags(settings)]
+            _, table, seconds = _protocol_job(args)
+            if table:
+                log(f"Table V: {METHOD_NAMES[metric]} at {w} workers: {seconds:.1f} s")
+    text = "Table V (ours): adaptation seconds on Case I (speed-up over 1 worker)\n\n" + tables.runtime_table(root)
+    with open(os.path.join(root, "table5.md"), "w") as fh:
+        fh.write(text + "\n")
+    print(text)
