@@ -66,7 +66,13 @@ class Locomotion(gymnasium.Env):
         self.dt = self.model.opt.timestep * self.frame_skip
         self.init_qpos, self.init_qvel = self.data.qpos.copy(), self.data.qvel.copy()
         self.root = 1          # the robot's root body; subtree_com[root] is its centre of mass
-        self._bad = [self.data.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADCTRL,
+        # Views into MjData's fixed buffers, taken once: each `data.qpos`-style access
+        # builds a new numpy view (about 0.3 us), and step() would make a dozen of them.
+        d = self.data
+        self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
+        self.com = d.subtree_com[self.root]             # (3,) the robot's centre of mass
+        self.torso = d.xipos[self.root]                 # (3,) the root body's (HalfCheetah's obs)
+        self._bad = [d.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADCTRL,
                      mujoco.mjtWarning.mjWARN_BADQPOS,
                      mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
         obs_dim = len(self._obs())
@@ -94,7 +100,7 @@ class Locomotion(gymnasium.Env):
 
     # ------------------------------------------------------------ dynamics
     def _obs(self):
-        return np.concatenate((self.data.qpos[self.skip_qpos:], self.data.qvel))
+        return np.concatenate((self.qpos[self.skip_qpos:], self.qvel))
 
     def _noise(self):
         """Gymnasium v5's initial-state noise: (qpos noise, qvel noise)."""
@@ -109,32 +115,32 @@ class Locomotion(gymnasium.Env):
         super().reset(seed=seed)
         mujoco.mj_resetData(self.model, self.data)
         dq, dv = self._noise()
-        self.data.qpos[:] = self.init_qpos + dq
-        self.data.qvel[:] = self.init_qvel + dv
+        self.qpos[:] = self.init_qpos + dq
+        self.qvel[:] = self.init_qvel + dv
         mujoco.mj_forward(self.model, self.data)
         self.t = 0
-        self.x0 = float(self.data.subtree_com[self.root, 0])
+        self.x0 = float(self.com[0])
         self.trace = np.zeros(self.horizon)
         return self._obs(), {}
 
     def step(self, action):
-        d = self.data
-        self.trace[self.t] = d.subtree_com[self.root, 0] - self.x0    # before the step
-        d.ctrl[:] = action
-        a = np.minimum(np.maximum(d.ctrl, -1.0, out=d.ctrl), 1.0, out=d.ctrl)   # clip in place,
+        qpos, ctrl = self.qpos, self.ctrl
+        self.trace[self.t] = self.com[0] - self.x0                    # before the step
+        a = np.minimum(np.maximum(action, -1.0, out=ctrl), 1.0, out=ctrl)   # clip into ctrl,
         # as np.clip (NaN stays NaN) at a third of its cost
-        x_before = d.qpos[0]
-        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
-        v_x = (d.qpos[0] - x_before) / self.dt
+        x_before = qpos[0]
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        v_x = (qpos[0] - x_before) / self.dt
         self.t += 1
         obs = self._obs()
-        if not math.isfinite(v_x) or any(w.number for w in self._bad):   # NaN or huge values
-            return self._blow_up(obs)
-        reward = self.alive_bonus - self.c * abs(v_x - self.v_goal) - self.ctrl_cost * float(a @ a)
+        b = self._bad                                  # MuJoCo's warnings: bad ctrl, qpos, qvel, qacc
+        if not math.isfinite(v_x) or b[0].number or b[1].number or b[2].number or b[3].number:
+            return self._blow_up(obs)                  # NaN or huge values
+        reward = self.alive_bonus - self.c * abs(v_x - self.v_goal) - self.ctrl_cost * float(np.dot(a, a))
         terminated = self.unhealthy()
         truncated = self.t >= self.horizon and not terminated
         if terminated or truncated:
-            self.trace[self.t:] = d.subtree_com[self.root, 0] - self.x0
+            self.trace[self.t:] = self.com[0] - self.x0
         return obs, reward, terminated, truncated, {"x_velocity": v_x}
 
     def _blow_up(self, obs):
@@ -159,13 +165,13 @@ class Hopper(Locomotion):
     c, ctrl_cost, v_range = 2.0, 1e-2, (0.0, 1.0)
 
     def _obs(self):
-        qvel = np.minimum(np.maximum(self.data.qvel, -10.0), 10.0)    # np.clip's numbers, faster
-        return np.concatenate((self.data.qpos[1:], qvel))
+        qvel = np.minimum(np.maximum(self.qvel, -10.0), 10.0)    # np.clip's numbers, faster
+        return np.concatenate((self.qpos[1:], qvel))
 
     def unhealthy(self):
         """Gymnasium's rule: z in (0.7, inf), angle in (-0.2, 0.2), |state[2:]| < 100
         (a NaN fails it).  Python floats: 12 numbers cost less than numpy calls on them."""
-        q, v = self.data.qpos.tolist(), self.data.qvel.tolist()
+        q, v = self.qpos.tolist(), self.qvel.tolist()
         z, angle = q[1], q[2]
         return not (z > 0.7 and -0.2 < angle < 0.2 and all(abs(s) < 100 for s in q[2:] + v))
 
@@ -176,7 +182,7 @@ class HalfCheetah(Locomotion):
 
     def _obs(self):
         """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 6."""
-        return np.concatenate((self.data.qpos[1:], self.data.qvel, self.data.xipos[self.root]))
+        return np.concatenate((self.qpos[1:], self.qvel, self.torso))
 
     def _noise(self):
         s = self.reset_noise
