@@ -78,18 +78,48 @@ def time_outside_parts(env, task, theta, keys, sigma=0.05, repeats=20):
     return parts
 
 
-def time_generation(make_env, task, theta, workers, generations, weight_fn=None, **kw):
-    """(seconds per generation, seconds of it the slowest worker spent evaluating).
-    kw: Evaluator's keywords (pool, lockstep)."""
-    with nes.Evaluator(make_env, workers, **kw) as ev:
-        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)       # warm up
-        ev.busy_seconds.clear()
+class GenerationTimer:
+    """An open Evaluator, warmed up, and a call timing `generations` more generations of
+    nes.evolve on it: () -> (s per generation, s of it the slowest worker spent evaluating).
+    kw: Evaluator's keywords (pool, lockstep).  Close it (or use it as a context manager)."""
+
+    def __init__(self, make_env, task, theta, workers, generations, weight_fn=None, **kw):
+        self.ev = nes.Evaluator(make_env, workers, **kw)
+        self.args = (theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)
+        nes.evolve(self.ev, theta, task, 2, *self.args[3:])                  # warm up
+
+    def __call__(self):
+        self.ev.busy_seconds.clear()
         start = time.perf_counter()
-        nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)
+        nes.evolve(self.ev, *self.args)
         elapsed = time.perf_counter() - start
-    # evolve runs one extra evaluation of theta at the end: 1/17 of a generation
-    per = generations + 1 / 17
-    return elapsed / per, sum(ev.busy_seconds) / per
+        per = self.args[2] + 1 / 17     # evolve evaluates the final theta: 1/17 of a generation
+        return elapsed / per, sum(self.ev.busy_seconds) / per
+
+    def close(self):
+        self.ev.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def interleaved(timers, rounds):
+    """Call each timer once per round, in turn, for `rounds` rounds: [[timer's result per
+    round] per timer].  A slow spell of this (shared, noisy) machine then hits every timer
+    of a round alike, so ratios taken within a round hold where separate runs drift."""
+    out = [[] for _ in timers]
+    for _ in range(rounds):
+        for results, timer in zip(out, timers):
+            results.append(timer())
+    return out
+
+
+def speedup(first, last):
+    """The median over rounds of first / last (two timers' s/gen, round by round)."""
+    return float(np.median(np.asarray(first) / np.asarray(last)))
 
 
 def time_robot_steps(robot, steps=2000):
@@ -120,30 +150,32 @@ def time_robot_steps(robot, steps=2000):
     return best_env * 1e6, best_bare * 1e6
 
 
-def time_robot_generation(robot, workers, generations, **kw):
-    """Seconds per generation of plain NES on `robot`; kw: Evaluator's keywords."""
+def robot_timer(robot, workers, generations, **kw):
+    """A GenerationTimer of plain NES on `robot` at v_g = 0.5; kw: Evaluator's keywords."""
     import envs_mujoco
     env = envs_mujoco.make(robot)
     theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
                            np.random.default_rng(0))
-    with nes.Evaluator(functools.partial(envs_mujoco.make, robot), workers, **kw) as ev:
-        nes.evolve(ev, theta, np.array([0.5]), 1, 1e-3, 0.05, 16, (0, 1, 0))      # warm up
-        start = time.perf_counter()
-        nes.evolve(ev, theta, np.array([0.5]), generations, 1e-3, 0.05, 16, (0, 1, 0))
-        return (time.perf_counter() - start) / (generations + 1 / 17)
+    return GenerationTimer(functools.partial(envs_mujoco.make, robot), np.array([0.5]), theta,
+                           workers, generations, **kw)
 
 
-def robots(names, workers, generations):
+def robots(names, workers, generations, rounds=5):
     print(f"{'robot':>11} {'us/step':>8} {'bare':>8} {'ratio':>6}   {'path':>8}   s/gen at workers "
-          + ", ".join(map(str, workers)) + "   speed-up")
+          + ", ".join(map(str, workers)) + f"   speed-up   (medians of {rounds} interleaved rounds)")
     for robot in names:
         env_us, bare_us = time_robot_steps(robot)
         for path, lockstep in (("readable", False), ("lockstep", True)):
-            per_gen = [time_robot_generation(robot, w, generations, lockstep=lockstep) for w in workers]
-            gens = ", ".join(f"{t:.4f}" for t in per_gen)
+            timers = [robot_timer(robot, w, generations, lockstep=lockstep) for w in workers]
+            try:
+                per_gen = [[t for t, _ in results] for results in interleaved(timers, rounds)]
+            finally:
+                for timer in timers:
+                    timer.close()
+            gens = ", ".join(f"{np.median(t):.4f}" for t in per_gen)
             head = f"{robot:>11} {env_us:8.1f} {bare_us:8.1f} {env_us / bare_us:6.2f}" if lockstep is False \
                 else " " * 35
-            print(f"{head}   {path:>8}   {gens}   {per_gen[0] / per_gen[-1]:.2f}x")
+            print(f"{head}   {path:>8}   {gens}   {speedup(per_gen[0], per_gen[-1]):.2f}x")
 
 
 # ---------------------------------------------------------------- where a rollout's time goes
@@ -240,13 +272,14 @@ def ray_against_mp(robot, generations, rounds=3):
     with nes.Evaluator(make_env_of(robot), 2, pool="ray"):      # starts a local Ray
         pass
     print(f"Ray and a first Pool started in {time.perf_counter() - start:.1f} s")
-    times = {"mp": [], "ray": []}
-    for _ in range(rounds):
-        for pool in times:
-            times[pool].append(time_robot_generation(robot, 2, generations, pool=pool))
-    mp, on_ray = np.median(times["mp"]), np.median(times["ray"])
-    print(f"{robot}, 2 workers, median of {rounds}: mp {mp:.4f} s/gen, ray {on_ray:.4f} s/gen, "
-          f"ray / mp = {on_ray / mp:.2f}")
+    timers = [robot_timer(robot, 2, generations, pool=pool) for pool in ("mp", "ray")]
+    try:
+        mp, on_ray = ([t for t, _ in results] for results in interleaved(timers, rounds))
+    finally:
+        for timer in timers:
+            timer.close()
+    print(f"{robot}, 2 workers, medians of {rounds} interleaved rounds: mp {np.median(mp):.4f} s/gen, "
+          f"ray {np.median(on_ray):.4f} s/gen, ray / mp = {speedup(on_ray, mp):.2f}")
     ray.shutdown()
 
 
@@ -404,6 +437,8 @@ def main():
     parser.add_argument("--generations", type=int, default=100)
     parser.add_argument("--cases", type=int, nargs="*", default=[1, 2])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="interleaved rounds per timing (medians printed)")
     parser.add_argument("--robots", nargs="*", default=[],
                         choices=["swimmer", "hopper", "halfcheetah"])
     parser.add_argument("--machine", action="store_true",
@@ -419,34 +454,40 @@ def main():
     if args.shares:
         shares(["1", "2", "3", "swimmer", "hopper", "halfcheetah"])
     if args.ray:
-        ray_against_mp(args.ray, max(5, args.generations // 5))
+        ray_against_mp(args.ray, max(5, args.generations // 5), args.rounds)
     if args.protocol:
         protocol(max(5, args.generations // 5))
     if args.robots:
-        robots(args.robots, args.workers, max(5, args.generations // 5))
+        robots(args.robots, args.workers, max(5, args.generations // 5), args.rounds)
     if not args.cases:
         return
     print(f"{'case':>4} {'path':>8} {'workers':>7} {'s/gen':>8} {'vs authors':>10} {'outside rollouts':>16}"
-          f"   (parent: noise, weights, update, ms)")
+          f"   (parent: noise, weights, update, ms; medians of {args.rounds} interleaved rounds)")
     nes.noise_table()                              # built once, outside every timing
     for case in args.cases:
         env, task, theta, keys = population(case)
         weight_fn = weights.make_weight_fn("mix", np.zeros((env.horizon, 2)), Mix)
         parts = time_outside_parts(env, task, theta, keys)
+        ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())
         make_env = functools.partial(envs_nav.make, case)
         for path, lockstep in (("readable", False), ("lockstep", True)):
+            timers = [GenerationTimer(make_env, task, theta, w, args.generations, weight_fn,
+                                      lockstep=lockstep) for w in args.workers]
+            try:
+                results = interleaved(timers, args.rounds)
+            finally:
+                for timer in timers:
+                    timer.close()
             per = []
-            for w in args.workers:
-                per_gen, inside = time_generation(make_env, task, theta, w, args.generations,
-                                                  weight_fn, lockstep=lockstep)
-                per.append(per_gen)
-                outside = 1 - inside / per_gen
+            for w, rounds in zip(args.workers, results):
+                per_gen = [t for t, _ in rounds]
+                outside = np.median([1 - inside / t for t, inside in rounds])
                 ref = AUTHORS_S_PER_GEN.get(w)
-                speedup = f"{ref / per_gen:9.1f}x" if ref else f"{'-':>10}"
-                ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())
-                print(f"{case:>4} {path:>8} {w:>7} {per_gen:8.4f} {speedup} {outside:15.1%}   ({ms})")
+                vs = f"{ref / np.median(per_gen):9.1f}x" if ref else f"{'-':>10}"
+                print(f"{case:>4} {path:>8} {w:>7} {np.median(per_gen):8.4f} {vs} {outside:15.1%}   ({ms})")
+                per.append(per_gen)
             print(f"{'':>4} {path:>8} workers {args.workers[-1]} over {args.workers[0]}: "
-                  f"{per[0] / per[-1]:.2f}x")
+                  f"{speedup(per[0], per[-1]):.2f}x")
     print("\nvs authors: their Case I s/gen at the same worker count divided by ours "
           f"(theirs at 16 workers: {AUTHORS_S_PER_GEN[16]} s).")
 
