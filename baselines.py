@@ -124,7 +124,7 @@ def so_cma_search(evaluator, theta, task, generations, bounds, seed_key, popsize
     lo_n, hi_n = np.append(lo, [0.0] * (n - dim)), np.append(hi, [1.0] * (n - dim))
     es = cma.CMAEvolutionStrategy(np.clip(np.zeros(n), lo_n, hi_n), sigma0, {
         "popsize": popsize, "bounds": [list(lo_n), list(hi_n)], "verbose": -9,
-        "seed": 1 + nes._hash(tuple(seed_key)) % (2 ** 31 - 1)})
+        "seed": 1 + nes.hash_key(tuple(seed_key)) % (2 ** 31 - 1)})
     returns, best = [], (-np.inf, None)
     for g in range(generations):
         X = es.ask()
@@ -227,7 +227,7 @@ def inner_step(env, theta, task, sigma, pop, lr, seed_key, policy=nes.mlp_policy
     nes.evolve(..., seed_key), so it equals one generation of that."""
     keys = [tuple(seed_key) + (0, k) for k in range(pop // 2)]
     shared = (theta, sigma, nes.reset_seed(seed_key, 0), policy)
-    f = [r for key in keys for r in nes._episodes(env, shared, (key, task))[0]]
+    f = [r for key in keys for r in nes.episodes(env, shared, (key, task))[0]]
     eps = nes.antithetic(np.array([nes.perturbation(key, theta.size) for key in keys]))
     grad = nes.weighted_gradient(eps, nes.rank_utility(f), np.ones(pop), sigma)
     return nes.gradient_step(theta, grad, lr)

@@ -153,7 +153,7 @@ def noise_table():
     return _noise
 
 
-def _hash(key):
+def hash_key(key):
     """A 64-bit mix (splitmix64) of a tuple of non-negative ints."""
     h = 0x9E3779B97F4A7C15
     for k in key:
@@ -164,7 +164,7 @@ def _hash(key):
 
 def reset_seed(seed_key, g):
     """The env.reset seed of every episode of generation g of a run keyed by seed_key."""
-    return _hash(tuple(seed_key) + (g,)) >> 32
+    return hash_key(tuple(seed_key) + (g,)) >> 32
 
 
 def perturbation(key, d):
@@ -177,7 +177,7 @@ def perturbation(key, d):
     table = noise_table()
     if d > table.size:
         raise ValueError(f"d = {d} exceeds the noise table ({table.size})")
-    offset = _hash(key) % (table.size - d + 1)
+    offset = hash_key(key) % (table.size - d + 1)
     return table[offset:offset + d]
 
 
@@ -238,7 +238,7 @@ def _grow(envs, make_env, n):
     return envs[:n]
 
 
-def _episodes(env, shared, job):
+def episodes(env, shared, job):
     """One job of `Evaluator.evaluate`: job = (key or None, task); None evaluates theta
     itself, a key the pair theta +- sigma eps.  Every episode starts from
     env.reset(seed=seed).  Returns ([returns], [behaviours]) -- scalars and traces, never eps."""
@@ -254,8 +254,8 @@ def _episodes(env, shared, job):
     return [r1, r2], [b1, b2]
 
 
-def _episodes_lockstep(envs, shared, jobs):
-    """[_episodes(env, shared, job) for job in jobs], every episode on its own environment
+def episodes_lockstep(envs, shared, jobs):
+    """[episodes(env, shared, job) for job in jobs], every episode on its own environment
     of `envs` (one per episode), all in lockstep (`rollouts`): the same numbers."""
     theta, sigma, seed, _ = shared
     thetas, tasks, ends = [], [], []
@@ -264,7 +264,7 @@ def _episodes_lockstep(envs, shared, jobs):
             members = [theta]
         else:
             eps = perturbation(key, theta.size)
-            members = [theta + sigma * eps, theta - sigma * eps]    # as _episodes computes them
+            members = [theta + sigma * eps, theta - sigma * eps]    # as episodes computes them
         thetas += members
         tasks += [task] * len(members)
         ends.append(len(thetas))
@@ -278,9 +278,9 @@ def _episodes_lockstep(envs, shared, jobs):
 def _run(fn, shared, items, envs, make_env, lockstep):
     """[fn(env, shared, item) for item in items] in this process; the lockstep path when it
     applies: evaluate's episodes of the default MLP from a given reset seed."""
-    if lockstep and fn is _episodes and shared[3] is mlp_policy and shared[2] is not None:
+    if lockstep and fn is episodes and shared[3] is mlp_policy and shared[2] is not None:
         n = sum(1 if key is None else 2 for key, _ in items)
-        return _episodes_lockstep(_grow(envs, make_env, n), shared, items)
+        return episodes_lockstep(_grow(envs, make_env, n), shared, items)
     return [fn(envs[0], shared, item) for item in items]
 
 
@@ -377,7 +377,7 @@ class Evaluator:
         tasks = task if isinstance(task, list) else [task] * (len(keys) + 1)
         if len(tasks) != len(keys) + 1:
             raise ValueError(f"{len(tasks)} tasks for {len(keys)} pairs and theta")
-        results = self.map(_episodes, (theta, sigma, seed, self.policy), list(zip([None, *keys], tasks)))
+        results = self.map(episodes, (theta, sigma, seed, self.policy), list(zip([None, *keys], tasks)))
         ([r_theta], [b_theta]), pairs = results[0], results[1:]
         f = np.array([r for rs, _ in pairs for r in rs], dtype=float)
         b = np.array([x for _, bs in pairs for x in bs])
