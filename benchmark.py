@@ -36,6 +36,7 @@ import numpy as np
 
 import envs_nav
 import nes
+import tables
 import weights
 
 AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40, 16: 0.35}  # their Case I numbers (NOTES.md, issues 2, 6)
@@ -345,10 +346,8 @@ def machine(repeats=3):
 # ---------------------------------------------------------------- the whole protocol
 # Tables II-VII: (case tag, methods), 10 environment changes x 3 seeds each (tables.TABLES);
 # '1-disc' is Table III's discrepancy study (IW-IES-Mix and the four baselines).
-IWIES = ("fs", "ca", "n", "qu", "mix")
-BASELINES = ("robust", "so-cma", "hist", "es-maml")
-PROTOCOL = [(c, IWIES + BASELINES) for c in ("1", "2", "3", "swimmer", "hopper", "halfcheetah")] \
-    + [("1-disc", ("mix",) + BASELINES)]
+IWIES = tables.IWIES
+PROTOCOL = tables.protocol_columns()        # [(case tag, methods)], e.g. ("1-disc", BASE + ["mix"])
 
 
 def cpu_per_episode(name, policy=nes.mlp_policy, init=nes.init_theta, n=20):

@@ -126,6 +126,17 @@ COLOURS = {"fs": "#7f7f7f", "ca": "#1f77b4", "n": "#2ca02c", "qu": "#ff7f0e", "m
            "robust": "#9467bd", "so-cma": "#8c564b", "hist": "#e377c2", "es-maml": "#17becf"}
 
 
+def protocol_columns():
+    """Every (case tag, methods) that Tables II-VII need, each tag once, its methods the
+    union over the tables (what the whole protocol runs)."""
+    out = {}
+    for n in sorted(TABLES):
+        tags, methods = TABLES[n]
+        for t in tags:
+            out.setdefault(t, [])
+            out[t] += [m for m in methods if m not in out[t]]
+    return list(out.items())
+
 def load(directory):
     out = []
     for path in files(directory):

@@ -99,3 +99,15 @@ def test_claims_held_or_not_on_hand_made_results(tmp_path):
     assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 2/3" in text
     _result(d1, "fs", 9, 9, [20.0, 20.0])                               # FS now beats CA
     assert "- NOT HELD: Case 1: -Qu close to -Mix" in tables.claims({"1": str(d1)})
+
+
+def test_protocol_columns_cover_every_table_once():
+    columns = tables.protocol_columns()
+    tags = [t for t, _ in columns]
+    assert len(tags) == len(set(tags))
+    merged = dict(columns)
+    for n, (cols, methods) in tables.TABLES.items():
+        for t in cols:
+            assert set(methods) <= set(merged[t]), (n, t)
+    assert sorted(merged["1-disc"]) == sorted(tables.BASE + ["mix"])     # Table III only
+    assert all(len(ms) == len(set(ms)) for ms in merged.values())
