@@ -1,0 +1,29 @@
+"""benchmark.py's bookkeeping (no timings: those are the benchmark's to print)."""
+import numpy as np
+
+import benchmark
+
+
+def test_interleaved_calls_each_timer_once_per_round_in_turn():
+    calls = []
+    timers = [lambda name=name: calls.append(name) or len(calls) for name in "abc"]
+    out = benchmark.interleaved(timers, 3)
+    assert calls == list("abcabcabc")
+    assert out == [[1, 4, 7], [2, 5, 8], [3, 6, 9]]
+
+
+def test_speedup_is_the_median_of_per_round_ratios():
+    # round 2 is a slow spell for both timers: the per-round ratio ignores it
+    one, two = [0.10, 0.30, 0.12], [0.05, 0.15, 0.08]
+    assert benchmark.speedup(one, two) == 2.0
+    assert np.median(one) / np.median(two) != 2.0
+
+
+def test_protocol_cost_formulas():
+    P, G, pop = 500, 200, 16
+    # ES-MAML meta-trains on m (m + 1) + 1 = 273 readable episodes a generation
+    assert benchmark.method_cpu_seconds("es-maml", P, G, 0.0, 1.0, 0.0, changes=0) == G * 273
+    # an IW-IES variant: its pre-training, then G generations per change
+    assert benchmark.method_cpu_seconds("mix", P, G, 1.0, 0.0, 0.0, changes=10) == P + 10 * G
+    # Hist: the universal policy and each change, every one of m + 1 episodes the LSTM
+    assert benchmark.method_cpu_seconds("hist", P, G, 0.0, 0.0, 1.0, changes=2) == 3 * G * (pop + 1)
