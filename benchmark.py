@@ -31,6 +31,7 @@ All times are wall-clock; ratios printed by one run are what holds on a loaded m
 import argparse
 import functools
 import time
+import types
 
 import numpy as np
 
@@ -196,14 +197,13 @@ class Clock:
         return timed
 
 
-class TimedModule:
-    """Stands in for a module, timing one of its functions (here: mujoco.mj_step)."""
-
-    def __init__(self, module, name, clock):
-        self._module, self._name, self._fn = module, name, clock.wrap(getattr(module, name))
-
-    def __getattr__(self, attr):
-        return self._fn if attr == self._name else getattr(self._module, attr)
+def timed_module(module, name, clock):
+    """A stand-in for `module` whose function `name` (here: mujoco.mj_step) is timed by
+    `clock`: a namespace holding the module's attributes, so every other lookup stays a
+    plain attribute read (a __getattr__ proxy would add its own call to each step)."""
+    stand_in = types.SimpleNamespace(**vars(module))
+    setattr(stand_in, name, clock.wrap(getattr(module, name)))
+    return stand_in
 
 
 def make_env_of(name):
@@ -234,7 +234,7 @@ def rollout_shares(name, lockstep, K=9, repeats=5):
     if not hasattr(envs[0], "space"):                     # robots: mujoco.mj_step
         import envs_mujoco
         patched = [envs_mujoco, envs_mujoco.mujoco]
-        envs_mujoco.mujoco = TimedModule(envs_mujoco.mujoco, "mj_step", physics)
+        envs_mujoco.mujoco = timed_module(envs_mujoco.mujoco, "mj_step", physics)
     try:
         nes.rollouts(envs, thetas, 0) if lockstep else [nes.rollout(envs[0], t, 0) for t in thetas]
         physics.seconds = stepping.seconds = 0.0                        # after a warm-up

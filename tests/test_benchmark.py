@@ -27,3 +27,14 @@ def test_protocol_cost_formulas():
     assert benchmark.method_cpu_seconds("mix", P, G, 1.0, 0.0, 0.0, changes=10) == P + 10 * G
     # Hist: the universal policy and each change, every one of m + 1 episodes the LSTM
     assert benchmark.method_cpu_seconds("hist", P, G, 0.0, 0.0, 1.0, changes=2) == 3 * G * (pop + 1)
+
+
+def test_timed_module_times_one_function_and_passes_the_rest_through():
+    import math
+    clock = benchmark.Clock()
+    stand_in = benchmark.timed_module(math, "sqrt", clock)
+    assert stand_in.sqrt(9.0) == 3.0 and clock.seconds > 0.0
+    assert stand_in.cos is math.cos and math.sqrt(4.0) == 2.0      # the module itself untouched
+    before = clock.seconds
+    stand_in.cos(0.0)
+    assert clock.seconds == before
