@@ -351,14 +351,18 @@ PROTOCOL = tables.protocol_columns()        # [(case tag, methods)], e.g. ("1-di
 
 
 def cpu_per_episode(name, policy=nes.mlp_policy, init=nes.init_theta, n=20):
-    """CPU seconds per readable episode (process time: what a CPU-hour counts)."""
+    """(CPU seconds per full-length episode, the fraction of the horizon a random theta's
+    episodes last).  Process time, what a CPU-hour counts.  A random Hopper falls within
+    about 30 of the 100 steps, a trained one runs the horizon: the cost is per step times H."""
     env = make_env_of(name)()
     theta = init(env.observation_space.shape[0], env.action_space.shape[0], np.random.default_rng(0))
     nes.rollout(env, theta, 0, policy)
-    start = time.process_time()
+    steps, start = 0, time.process_time()
     for i in range(n):
         nes.rollout(env, theta, i, policy)
-    return (time.process_time() - start) / n
+        steps += env.t
+    per_step = (time.process_time() - start) / steps
+    return per_step * env.horizon, steps / (n * env.horizon)
 
 
 def cpu_per_generation(name, generations):
@@ -400,15 +404,17 @@ def protocol(generations, seeds=3, cluster=64):
     machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
     import baselines
     import run
-    print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode")
+    print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
+          " all at full length (H steps an episode)")
     cost = {}
     for case in sorted({c.replace("-disc", "") for c, _ in PROTOCOL}, key=str):
-        gen = cpu_per_generation(case, generations)
-        ep = cpu_per_episode(case)
-        hist = cpu_per_episode(case, baselines.hist_policy, baselines.init_hist, n=5)
+        ep, lasts = cpu_per_episode(case)
+        gen = cpu_per_generation(case, generations) / lasts        # full-length episodes too
+        hist, _ = cpu_per_episode(case, baselines.hist_policy, baselines.init_hist, n=5)
         cost[case] = gen, ep, hist
+        note = f", scaled from random-theta episodes of {lasts:.0%} of H" if lasts < 1 else ""
         print(f"{case:>11}: {gen * 1e3:8.2f} ms/gen {ep * 1e3:8.3f} ms/episode {hist * 1e3:8.2f} ms/Hist episode"
-              f" (Hist {hist / ep:.0f}x)")
+              f" (Hist {hist / ep:.0f}x{note})")
     total, longest, rows = 0.0, 0.0, []
     for tag, methods in PROTOCOL:
         case = tag.replace("-disc", "")
@@ -425,7 +431,9 @@ def protocol(generations, seeds=3, cluster=64):
         print(f"{tag:>11} {P:5d} {G:5d}  {seeds * per_seed / 3600:8.2f}")
     alone, both = two_process_slowdown("1", 100)
     print(f"{'all':>11} {'':>5} {'':>5}  {total / 3600:8.2f} CPU-hours")
-    print(f"this machine, 2 runs at once ({both / alone - 1:+.0%} each): {total * both / alone / 2 / 3600:.1f} h wall-clock")
+    slow = max(1.0, both / alone)          # a faster second process is this machine's noise
+    print(f"this machine, 2 runs at once ({both / alone - 1:+.0%} each, counted as {slow - 1:+.0%}): "
+          f"{total * slow / 2 / 3600:.1f} h wall-clock")
     print(f"{cluster} cores, one run per core: {max(total / cluster, longest) / 3600:.2f} h wall-clock "
           f"(the longest single run, one method and seed: {longest / 3600:.2f} h, bounds it)")
 
