@@ -18,7 +18,8 @@ weights, the update and the transfer to and from workers.  "Inside rollouts" is 
 time the slowest worker of each generation spent evaluating its share of the population
 (Evaluator.busy_seconds, measured in the worker); the rest is the parent's noise,
 weights and update, the transfer, and waiting.  Two processes on this machine run each
-13 to 28% slower than one alone (shared caches), which no pool can fix.
+up to 38% slower than one alone (shared caches and host), which no pool can fix.  Every
+timing is a median over --rounds interleaved rounds (see `interleaved`).
 
 For the robots it prints the microseconds per environment step against a bare
 `mujoco.mj_step` loop with the same frame skip (the ratio is the environment's overhead),
