@@ -88,15 +88,18 @@ class GenerationTimer:
 
     def __init__(self, make_env, task, theta, workers, generations, weight_fn=None, **kw):
         self.ev = nes.Evaluator(make_env, workers, **kw)
-        self.args = (theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0), weight_fn)
-        nes.evolve(self.ev, theta, task, 2, *self.args[3:])                  # warm up
+        self.task, self.theta, self.generations, self.weight_fn = task, theta, generations, weight_fn
+        self._evolve(2)                                                     # warm up
+
+    def _evolve(self, generations):
+        nes.evolve(self.ev, self.theta, self.task, generations, 1e-3, 0.05, 16, (0, 1, 0), self.weight_fn)
 
     def __call__(self):
         self.ev.busy_seconds.clear()
         start = time.perf_counter()
-        nes.evolve(self.ev, *self.args)
+        self._evolve(self.generations)
         elapsed = time.perf_counter() - start
-        per = self.args[2] + 1 / 17     # evolve evaluates the final theta: 1/17 of a generation
+        per = self.generations + 1 / 17  # evolve evaluates the final theta: 1/17 of a generation
         return elapsed / per, sum(self.ev.busy_seconds) / per
 
     def close(self):
@@ -123,6 +126,21 @@ def interleaved(timers, rounds):
 def speedup(first, last):
     """The median over rounds of first / last (two timers' s/gen, round by round)."""
     return float(np.median(np.asarray(first) / np.asarray(last)))
+
+
+def timed_rounds(timers, rounds):
+    """interleaved(timers, rounds) over GenerationTimers, the timers closed afterwards
+    (also on error): [[(s/gen, busy s/gen) per round] per timer]."""
+    try:
+        return interleaved(timers, rounds)
+    finally:
+        for timer in timers:
+            timer.close()
+
+
+def seconds_per_generation(timers, rounds):
+    """[[s/gen per round] per timer] of timed_rounds."""
+    return [[t for t, _ in results] for results in timed_rounds(timers, rounds)]
 
 
 def time_robot_steps(robot, steps=2000):
@@ -169,12 +187,8 @@ def robots(names, workers, generations, rounds=5):
     for robot in names:
         env_us, bare_us = time_robot_steps(robot)
         for path, lockstep in (("readable", False), ("lockstep", True)):
-            timers = [robot_timer(robot, w, generations, lockstep=lockstep) for w in workers]
-            try:
-                per_gen = [[t for t, _ in results] for results in interleaved(timers, rounds)]
-            finally:
-                for timer in timers:
-                    timer.close()
+            per_gen = seconds_per_generation(
+                [robot_timer(robot, w, generations, lockstep=lockstep) for w in workers], rounds)
             gens = ", ".join(f"{np.median(t):.4f}" for t in per_gen)
             head = f"{robot:>11} {env_us:8.1f} {bare_us:8.1f} {env_us / bare_us:6.2f}" if lockstep is False \
                 else " " * 35
@@ -274,12 +288,8 @@ def ray_against_mp(robot, generations, rounds=3):
     with nes.Evaluator(make_env_of(robot), 2, pool="ray"):      # starts a local Ray
         pass
     print(f"Ray and a first Pool started in {time.perf_counter() - start:.1f} s")
-    timers = [robot_timer(robot, 2, generations, pool=pool) for pool in ("mp", "ray")]
-    try:
-        mp, on_ray = ([t for t, _ in results] for results in interleaved(timers, rounds))
-    finally:
-        for timer in timers:
-            timer.close()
+    mp, on_ray = seconds_per_generation(
+        [robot_timer(robot, 2, generations, pool=pool) for pool in ("mp", "ray")], rounds)
     print(f"{robot}, 2 workers, medians of {rounds} interleaved rounds: mp {np.median(mp):.4f} s/gen, "
           f"ray {np.median(on_ray):.4f} s/gen, ray / mp = {speedup(on_ray, mp):.2f}")
     ray.shutdown()
@@ -347,7 +357,6 @@ def machine(repeats=3):
 # ---------------------------------------------------------------- the whole protocol
 # Tables II-VII: (case tag, methods), 10 environment changes x 3 seeds each (tables.TABLES);
 # '1-disc' is Table III's discrepancy study (IW-IES-Mix and the four baselines).
-IWIES = tables.IWIES
 PROTOCOL = tables.protocol_columns()        # [(case tag, methods)], e.g. ("1-disc", BASE + ["mix"])
 
 
@@ -386,7 +395,7 @@ def method_cpu_seconds(method, P, G, gen, episode, hist_episode, changes=10, pop
     over the distribution, then G per change from the universal policy.  SO-CMA's search
     and ES-MAML's meta-training run the readable path: 16 and m (m + 1) + 1 = 273 episodes
     a generation; Hist is the LSTM, every episode on the readable path."""
-    if method in IWIES:
+    if method in tables.IWIES:
         return P * gen + changes * G * gen
     if method == "robust":
         return G * gen + changes * G * gen
@@ -422,7 +431,7 @@ def protocol(generations, seeds=3, cluster=64):
         d = run.CASE_DEFAULTS[case]
         P, G = d["pretrain_generations"], d["generations"]
         secs = {m: method_cpu_seconds(m, P, G, *cost[case]) for m in methods}
-        shared = (len([m for m in methods if m in IWIES]) - 1) * P * cost[case][0]
+        shared = (len([m for m in methods if m in tables.IWIES]) - 1) * P * cost[case][0]
         per_seed = sum(secs.values()) - shared           # one pre-training for the IW-IES variants
         longest = max(longest, max(secs.values()))
         total += seeds * per_seed
@@ -479,13 +488,8 @@ def main():
         ms = ", ".join(f"{v * 1e3:.2f}" for v in parts.values())
         make_env = functools.partial(envs_nav.make, case)
         for path, lockstep in (("readable", False), ("lockstep", True)):
-            timers = [GenerationTimer(make_env, task, theta, w, args.generations, weight_fn,
-                                      lockstep=lockstep) for w in args.workers]
-            try:
-                results = interleaved(timers, args.rounds)
-            finally:
-                for timer in timers:
-                    timer.close()
+            results = timed_rounds([GenerationTimer(make_env, task, theta, w, args.generations, weight_fn,
+                                                    lockstep=lockstep) for w in args.workers], args.rounds)
             per = []
             for w, rounds in zip(args.workers, results):
                 per_gen = [t for t, _ in rounds]

@@ -60,7 +60,7 @@ def unflatten(theta, obs_dim, act_dim, hidden=HIDDEN):
 
 def mlp(layers, obs, bound):
     """The policy's action for one observation: tanh of the last layer, times `bound`.
-    np.dot(x, W) is x @ W (the same BLAS call, the same numbers) at 1 us less per layer."""
+    np.dot(x, W) is x @ W (the same BLAS call, the same numbers) with less dispatch."""
     x = obs
     for W, b in layers[:-1]:
         x = np.maximum(np.dot(x, W) + b, 0.0)   # ReLU
