@@ -1,4 +1,4 @@
-"""The paper's four baselines (Section IV-A, Tables II, III, VI, VII; BASELINES.md).
+"""The paper's four baselines (Section IV-A, Tables II, III, VI, VII; docs/paper-notes.md).
 
 Each one pre-trains a universal policy over a *distribution* of environments with the same
 NES as IW-IES (nes.evolve, each antithetic pair on its own sampled task), then meets the
@@ -12,7 +12,7 @@ new environment with as many generations (and episodes) as IW-IES adapts:
              inner NES step on its task before its return counts); fine-tuned with plain NES
 
 `METHODS[name]` gives each method's pieces (its policy, its environment, how it pre-trains
-and how it transfers); run.py drives them like the IW-IES metrics.
+and how it transfers); experiment.py drives them like the IW-IES metrics.
 """
 import functools
 
@@ -20,9 +20,11 @@ import gymnasium
 import numpy as np
 
 import nes
+import weights
+from names import BASELINE_NAMES, BASELINES
 
 # ---------------------------------------------------------------- the distributions
-# Pre-training tasks (BASELINES.md): Case I goals in U(-0.5, 0.5)^2 (the paper's "same
+# Pre-training tasks (docs/paper-notes.md, the baselines): Case I goals in U(-0.5, 0.5)^2 (the paper's "same
 # distribution" setting; the discrepancy study trains on the first quadrant), Case II
 # obstacle centres in U(-0.5, 0.5)^2, complex tasks from the environment's own sampler
 # (puddles clear of start and goal), goal velocities in the authors' ranges.
@@ -30,7 +32,7 @@ TRAIN = {"1": ((-0.5, -0.5), (0.5, 0.5)), "2": ((-0.5, -0.5), (0.5, 0.5)), "3": 
          "swimmer": ((0.0,), (0.5,)), "hopper": ((0.3,), (0.7,)), "halfcheetah": ((0.3,), (0.7,))}
 FIRST_QUADRANT, THIRD_QUADRANT = ((0.0, 0.0), (0.5, 0.5)), ((-0.5, -0.5), (0.0, 0.0))
 
-# Where SO-CMA searches the feature mu (BASELINES.md).
+# Where SO-CMA searches the feature mu (docs/paper-notes.md, the baselines).
 FEATURE_BOUNDS = {"1": (-0.5, 0.5), "2": (-0.1, 0.1), "3": (-0.5, 0.5),
                   "swimmer": (0.0, 0.5), "hopper": (0.0, 1.0), "halfcheetah": (0.0, 2.0)}
 
@@ -130,10 +132,9 @@ def so_cma_search(evaluator, theta, task, generations, bounds, seed_key, popsize
         X = es.ask()
         mus = [np.asarray(x[:dim]) for x in X]
         R = np.array(evaluator.map(_feature_episode, (theta, task, nes.reset_seed(seed_key, g)), mus))
-        finite = np.isfinite(R)
-        worst = R[finite].min() if finite.any() else 0.0
-        es.tell(X, list(-np.where(finite, R, worst)))          # pycma minimises
-        k = int(np.argmax(np.where(finite, R, -np.inf)))
+        Qu = weights.quality(R)                                  # non-finite: the worst return
+        es.tell(X, list(-Qu))                                    # pycma minimises
+        k = int(np.argmax(Qu))
         if R[k] > best[0]:
             best = (float(R[k]), mus[k])
         returns.append(float(np.mean(R)))
@@ -225,10 +226,10 @@ def inner_step(env, theta, task, sigma, pop, lr, seed_key, policy=nes.mlp_policy
     """One plain NES step (eq. (8), rank utility) of theta on `task`, in this process: the
     inner loop of ES-MAML.  It uses the perturbations and reset seed of generation 0 of
     nes.evolve(..., seed_key), so it equals one generation of that."""
-    keys = [tuple(seed_key) + (0, k) for k in range(pop // 2)]
-    shared = (theta, sigma, nes.reset_seed(seed_key, 0), policy)
-    f = [r for key in keys for r in nes.episodes(env, shared, (key, task))[0]]
-    eps = nes.antithetic(np.array([nes.perturbation(key, theta.size) for key in keys]))
+    eps = nes.generation_eps(nes.generation_keys(seed_key, 0, pop), theta.size)
+    seed = nes.reset_seed(seed_key, 0)
+    env.set_task(task)
+    f = [nes.rollout(env, theta + sigma * e, seed, policy)[0] for e in eps]
     grad = nes.weighted_gradient(eps, nes.rank_utility(f), np.ones(pop), sigma)
     return nes.gradient_step(theta, grad, lr)
 
@@ -255,14 +256,14 @@ def meta_train(evaluator, theta, tasks, generations, lr, sigma, pop, seed_key, p
     the return of the unadapted theta per generation (on its own sampled task)."""
     returns = []
     for g in range(generations):
-        keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
+        keys = nes.generation_keys(seed_key, g, pop)
         task_g = tasks(g)
         items = [(None, 0, task_g[0], None)] + [
             (key, sign, task_g[k + 1], tuple(seed_key) + (g, k, s))
             for k, key in enumerate(keys) for s, sign in enumerate((1.0, -1.0))]
         R = evaluator.map(_maml_instance, (theta, sigma, lr, pop, nes.reset_seed(seed_key, g)), items)
         f = np.array(R[1:], dtype=float)
-        eps = nes.antithetic(np.array([nes.perturbation(key, theta.size) for key in keys]))
+        eps = nes.generation_eps(keys, theta.size)
         theta = nes.gradient_step(theta, nes.weighted_gradient(eps, nes.rank_utility(f), np.ones(pop), sigma), lr)
         returns.append(float(R[0]))
         if progress is not None:
@@ -274,10 +275,11 @@ def meta_train(evaluator, theta, tasks, generations, lr, sigma, pop, seed_key, p
 class Robust:
     """Domain randomisation: the MLP pre-trained over the distribution, then fine-tuned.
 
-    cfg: run.Config (case, pop, sigma, generations, lr, pretrain_lr).  Pre-training runs
+    cfg: experiment.Config (case, pop, sigma, generations, lr, pretrain_lr).  Pre-training runs
     cfg.generations generations at cfg.pretrain_lr, as the authors' scripts (as many as
     the fine-tuning); transfer runs cfg.generations at cfg.lr."""
-    name, label = "robust", "Robust"
+    name = "robust"
+    label = BASELINE_NAMES[name]
     policy = staticmethod(nes.mlp_policy)
 
     def env_factory(self, make_env):
@@ -299,7 +301,8 @@ class Robust:
 
 class Hist(Robust):
     """The LSTM over the last 5 observations, pre-trained over the distribution, fine-tuned."""
-    name, label = "hist", "Hist"
+    name = "hist"
+    label = BASELINE_NAMES[name]
     policy = staticmethod(hist_policy)
 
     def init_theta(self, env, rng):
@@ -308,7 +311,8 @@ class Hist(Robust):
 
 class SOCMA(Robust):
     """Strategy optimisation: the MLP over [s, mu]; CMA-ES searches mu in the new environment."""
-    name, label = "so-cma", "SO-CMA"
+    name = "so-cma"
+    label = BASELINE_NAMES[name]
 
     def env_factory(self, make_env):
         return functools.partial(with_feature, make_env)
@@ -320,7 +324,8 @@ class SOCMA(Robust):
 
 class ESMAML(Robust):
     """Zero-order MAML meta-training, then fine-tuning with plain NES."""
-    name, label = "es-maml", "ES-MAML"
+    name = "es-maml"
+    label = BASELINE_NAMES[name]
 
     def pretrain(self, evaluator, theta, tasks, cfg, seed_key, progress=None):
         return meta_train(evaluator, theta, tasks, cfg.generations, cfg.pretrain_lr, cfg.sigma,
@@ -328,4 +333,4 @@ class ESMAML(Robust):
 
 
 METHODS = {m.name: m for m in (Robust(), SOCMA(), Hist(), ESMAML())}
-BASELINES = tuple(METHODS)
+assert tuple(METHODS) == BASELINES

@@ -8,7 +8,7 @@
     python benchmark.py --machine --cases   # noise table, parallel slowdown, GIL switch interval
     python benchmark.py --protocol --cases  # CPU-hours of the paper's whole protocol
 
-Prints, per case, worker count and path (lockstep: nes.rollouts, the default; readable:
+Prints, per case, worker count and path (lockstep: pool.rollouts, the default; readable:
 nes.rollout per episode, Evaluator(lockstep=False)), seconds per generation of nes.evolve
 with IW-IES-Mix weights (m = 16, sigma = 0.05, H = 100, the 17,154-parameter MLP), the
 speed-up against the authors' code (measured on this kind of machine at Case I's
@@ -38,15 +38,16 @@ import numpy as np
 
 import envs_nav
 import nes
+import pool
 import tables
 import weights
 
-AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40, 16: 0.35}  # their Case I numbers (NOTES.md, issues 2, 6)
+AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40, 16: 0.35}  # their Case I numbers (docs/paper-notes.md)
 
 
 class Mix:                                      # the temperature settings of Case II
     rho_n, rho_q, schedule, mixing = 0.01, 20.0, "authors", "product"
-    decay_n, decay_q, delta_rho_n, delta_rho_q = 1e9, 1e9, 0.0, 0.0
+    decay_n, decay_q, delta_rho_n, delta_rho_q, generations = 1.0, 1.0, 0.0, 0.0, 10 ** 9
 
 
 def population(case, seed=0, pop=16, sigma=0.05):
@@ -87,7 +88,7 @@ class GenerationTimer:
     kw: Evaluator's keywords (pool, lockstep).  Close it (or use it as a context manager)."""
 
     def __init__(self, make_env, task, theta, workers, generations, weight_fn=None, **kw):
-        self.ev = nes.Evaluator(make_env, workers, **kw)
+        self.ev = pool.Evaluator(make_env, workers, **kw)
         self.task, self.theta, self.generations, self.weight_fn = task, theta, generations, weight_fn
         self._evolve(2)                                                     # warm up
 
@@ -251,12 +252,12 @@ def rollout_shares(name, lockstep, K=9, repeats=5):
         patched = [envs_mujoco, envs_mujoco.mujoco]
         envs_mujoco.mujoco = timed_module(envs_mujoco.mujoco, "mj_step", physics)
     try:
-        nes.rollouts(envs, thetas, 0) if lockstep else [nes.rollout(envs[0], t, 0) for t in thetas]
+        pool.rollouts(envs, thetas, 0) if lockstep else [nes.rollout(envs[0], t, 0) for t in thetas]
         physics.seconds = stepping.seconds = 0.0                        # after a warm-up
         start = time.perf_counter()
         for r in range(repeats):
             if lockstep:
-                nes.rollouts(envs, thetas, r)
+                pool.rollouts(envs, thetas, r)
             else:
                 for t in thetas:
                     nes.rollout(envs[0], t, r)
@@ -285,11 +286,11 @@ def ray_against_mp(robot, generations, rounds=3):
     (Ray is started once, before the first timing)."""
     import ray
     start = time.perf_counter()
-    with nes.Evaluator(make_env_of(robot), 2, pool="ray"):      # starts a local Ray
+    with pool.Evaluator(make_env_of(robot), 2, pool="ray"):      # starts a local Ray
         pass
     print(f"Ray and a first Pool started in {time.perf_counter() - start:.1f} s")
     mp, on_ray = seconds_per_generation(
-        [robot_timer(robot, 2, generations, pool=pool) for pool in ("mp", "ray")], rounds)
+        [robot_timer(robot, 2, generations, pool=kind) for kind in ("mp", "ray")], rounds)
     print(f"{robot}, 2 workers, medians of {rounds} interleaved rounds: mp {np.median(mp):.4f} s/gen, "
           f"ray {np.median(on_ray):.4f} s/gen, ray / mp = {speedup(on_ray, mp):.2f}")
     ray.shutdown()
@@ -338,7 +339,7 @@ def machine(repeats=3):
               f"{both:.2f} ms each in two at once ({both / alone - 1:+.0%}); at most "
               f"{2 * alone / both:.2f}x from 2 workers")
     env, task, theta, keys = population(1)
-    with nes.Evaluator(functools.partial(envs_nav.make, 1), 2) as ev:   # sets 1 ms itself
+    with pool.Evaluator(functools.partial(envs_nav.make, 1), 2) as ev:   # sets 1 ms itself
         for _ in range(5):
             ev.evaluate(theta, task, keys, 0.05, 0)
         for _ in range(repeats):
@@ -381,7 +382,7 @@ def cpu_per_generation(name, generations):
     theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
                            np.random.default_rng(0))
     task = env.sample_task(np.random.default_rng(1))
-    with nes.Evaluator(make_env_of(name)) as ev:
+    with pool.Evaluator(make_env_of(name)) as ev:
         nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0))
         start = time.process_time()
         nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0))
@@ -409,11 +410,11 @@ def method_cpu_seconds(method, P, G, gen, episode, hist_episode, changes=10, pop
 
 
 def protocol(generations, seeds=3, cluster=64):
-    """CPU-hours of Tables II-VII at the paper's generation counts (run.CASE_DEFAULTS),
+    """CPU-hours of Tables II-VII at the paper's generation counts (experiment.CASE_DEFAULTS),
     from per-generation and per-episode CPU costs measured here, and wall-clock on this
     machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
     import baselines
-    import run
+    import experiment
     print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
           " all at full length (H steps an episode)")
     cost = {}
@@ -428,7 +429,7 @@ def protocol(generations, seeds=3, cluster=64):
     total, longest, rows = 0.0, 0.0, []
     for tag, methods in PROTOCOL:
         case = tag.replace("-disc", "")
-        d = run.CASE_DEFAULTS[case]
+        d = experiment.CASE_DEFAULTS[case]
         P, G = d["pretrain_generations"], d["generations"]
         secs = {m: method_cpu_seconds(m, P, G, *cost[case]) for m in methods}
         shared = (len([m for m in methods if m in tables.IWIES]) - 1) * P * cost[case][0]

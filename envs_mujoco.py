@@ -9,7 +9,7 @@ initial-state noise follow Gymnasium's v5 environments.  Reward per step:
 
 with x the root's x position (as Gymnasium), the alive bonus 1 for every robot (the
 paper's text; the authors' HalfCheetah had none, but the paper's returns need one), and
-c, w_ctrl from NOTES.md.  Hopper terminates when unhealthy (Gymnasium's rule).  The
+c, w_ctrl from docs/paper-notes.md.  Hopper terminates when unhealthy (Gymnasium's rule).  The
 behaviour of eq. (21) is the centre of mass's x offset from the start before each of the
 H steps (so it starts at 0, like the navigation traces), padded with the last offset
 after early termination.  As in Gymnasium, body positions (the centre of mass, and the

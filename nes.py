@@ -1,27 +1,22 @@
-"""Natural evolution strategies with instance weights (paper Sections II-A and III).
-
-Eqs. (7)-(8): the Gaussian-perturbation gradient estimator; eq. (13): its weighted form;
-Algorithm 1: perturbations rebuilt from integer seeds, so only seeds and scalars (plus
-theta, broadcast once per generation, as the paper's Remark on scalability says) cross a
-process boundary; Algorithm 2: one ES generation, run by `evolve`.
+"""Natural evolution strategies with instance weights: the paper's Sections II-A and III.
 
 The policy is a numpy MLP, obs -> 128 -> ReLU -> 128 -> ReLU -> act -> tanh * bound,
-stored as one flat parameter vector theta.  The fitness fed to eq. (13) is the rank
+stored as one flat parameter vector theta.  Eqs. (7)-(8): the Gaussian-perturbation
+gradient estimator; eq. (13): its instance-weighted form; Algorithm 1: perturbations
+rebuilt from integer seeds, so only seeds and scalars (plus theta, once per generation)
+cross a process boundary; `evolve`: generations of NES; `iwies`: Algorithm 2, the
+incremental loop over environment changes.  The fitness fed to eq. (13) is the rank
 utility of the authors' code (see `rank_utility`), not the raw return.
 
-Speed: `rollout` is the readable episode; `rollouts` runs a worker's share of the
-population in lockstep (one batched forward pass per layer per step) and gives the same
-numbers bit for bit.  `Evaluator` runs the shares on a multiprocessing Pool or, with
-pool="ray", on Ray's drop-in Pool (a local Ray, or the cluster named by RAY_ADDRESS).
+Evaluating a population is any object with the method
+evaluate(theta, task, keys, sigma, seed) -> (r_theta, b_theta, f (m,), b (m, ...)):
+pool.Evaluator runs it on worker processes; nothing here depends on how.
 """
-import multiprocessing
-import os
-import signal
-import sys
-import time
 import warnings
 
 import numpy as np
+
+import weights
 
 HIDDEN = (128, 128)
 
@@ -75,67 +70,6 @@ def mlp_policy(theta, env):
     layers = unflatten(theta, env.observation_space.shape[0], env.action_space.shape[0])
     bound = env.action_space.high
     return lambda obs: mlp(layers, obs, bound)
-
-
-def rollout(env, theta, seed=None, policy=mlp_policy):
-    """One episode of the deterministic policy theta: (return, behaviour b(pi_theta)).
-
-    seed: passed to env.reset, so an environment with a random initial state starts
-    every instance of a generation from the same state on whichever worker.
-    policy: the policy builder (default: the MLP), called once per episode."""
-    act = policy(theta, env)
-    obs, _ = env.reset(seed=seed)
-    total = 0.0
-    while True:
-        obs, reward, terminated, truncated, _ = env.step(act(obs))
-        total += reward
-        if terminated or truncated:
-            return total, env.behaviour()
-
-
-def stacked_layers(thetas, obs_dim, act_dim, hidden=HIDDEN):
-    """unflatten for K thetas (K, d) at once: [(W (K, fan_in, fan_out), b (K, 1, fan_out))], views."""
-    K, layers, k = len(thetas), [], 0
-    for i, o in layer_shapes(obs_dim, act_dim, hidden):
-        layers.append((thetas[:, k:k + i * o].reshape(K, i, o),
-                       thetas[:, k + i * o:k + i * o + o].reshape(K, 1, o)))
-        k += i * o + o
-    return layers
-
-
-def rollouts(envs, thetas, seed):
-    """The MLP's episodes of thetas (K, d) in lockstep, thetas[k] on envs[k]: the same
-    [(return, behaviour)] as [rollout(env, theta, seed) for ...], bit for bit, faster.
-
-    Each step is one batched forward pass per layer, into preallocated buffers, over the
-    episodes still running (restacked when one ends) instead of K separate passes.  Exact:
-    np.matmul over the stack (k, 1, fan_in) @ (k, fan_in, fan_out) calls the same BLAS
-    routine (gemv) on the same numbers per instance as mlp's obs @ W, and the bias, ReLU,
-    tanh and bound are elementwise."""
-    obs_dim, act_dim = envs[0].observation_space.shape[0], envs[0].action_space.shape[0]
-    bound = envs[0].action_space.high
-    obs = [env.reset(seed=seed)[0] for env in envs]
-    totals, running, batch = [0.0] * len(envs), list(range(len(envs))), None
-    while running:
-        if running != batch:                    # the first step, or an episode ended
-            batch = running
-            layers = stacked_layers(thetas[batch], obs_dim, act_dim)    # (k, ...) stacks
-            x = np.array([obs[k] for k in batch], dtype=float)[:, None]  # (k, 1, obs_dim)
-            hs = [np.empty((len(batch), 1, o)) for _, o in layer_shapes(obs_dim, act_dim)]
-        h = x
-        for (W, b), out in zip(layers[:-1], hs):                        # as mlp, k at once
-            h = np.maximum(np.add(np.matmul(h, W, out=out), b, out=out), 0.0, out=out)
-        (W, b), a = layers[-1], hs[-1]
-        np.tanh(np.add(np.matmul(h, W, out=a), b, out=a), out=a)
-        a *= bound                                                      # (k, 1, act_dim)
-        running = []
-        for j, k in enumerate(batch):
-            obs[k], reward, terminated, truncated, _ = envs[k].step(a[j, 0])
-            totals[k] += reward
-            if not (terminated or truncated):
-                x[j, 0] = obs[k]
-                running.append(k)
-    return [(total, env.behaviour()) for total, env in zip(totals, envs)]
 
 
 # ---------------------------------------------------------------- the estimator
@@ -211,229 +145,74 @@ def gradient_step(theta, grad, lr):
     return theta + lr * grad
 
 
+def generation_keys(seed_key, g, pop):
+    """The m/2 perturbation keys of generation g of a run keyed by seed_key: pair k of
+    generation g uses perturbation(seed_key + (g, k))."""
+    return [tuple(seed_key) + (g, k) for k in range(pop // 2)]
+
+
+def generation_eps(keys, d):
+    """(m, d): the antithetic population eps_1, -eps_1, eps_2, -eps_2, ... of `keys`."""
+    return antithetic(np.array([perturbation(key, d) for key in keys]))
+
+
 def antithetic(eps_half):
     """(m/2, d) -> (m, d): rows eps_1, -eps_1, eps_2, -eps_2, ... (mirrored sampling)."""
     return np.stack([eps_half, -eps_half], axis=1).reshape(-1, eps_half.shape[1])
 
 
-# ---------------------------------------------------------------- the workers
-_make_env, _envs = None, []     # a worker's environment builder and the environments it built
+
+# ---------------------------------------------------------------- the episode
+def rollout(env, theta, seed=None, policy=mlp_policy):
+    """One episode of the deterministic policy theta: (return, behaviour b(pi_theta)).
+
+    seed: passed to env.reset, so an environment with a random initial state starts
+    every instance of a generation from the same state on whichever worker.
+    policy: the policy builder (default: the MLP), called once per episode."""
+    act = policy(theta, env)
+    obs, _ = env.reset(seed=seed)
+    total = 0.0
+    while True:
+        obs, reward, terminated, truncated, _ = env.step(act(obs))
+        total += reward
+        if terminated or truncated:
+            return total, env.behaviour()
 
 
-def _init_worker(make_env):
-    global _make_env, _envs
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
-    except ValueError:                                  # not the main thread (a Ray actor's)
-        pass
-    noise_table()                                       # built here, not in the first generation
-    _make_env, _envs = make_env, [make_env()]
 
-
-def _grow(envs, make_env, n):
-    """The first n of a process's environments, built from make_env when first needed and
-    reused in every later generation."""
-    while len(envs) < n:
-        envs.append(make_env())
-    return envs[:n]
-
-
-def episodes(env, shared, job):
-    """One job of `Evaluator.evaluate`: job = (key or None, task); None evaluates theta
-    itself, a key the pair theta +- sigma eps.  Every episode starts from
-    env.reset(seed=seed).  Returns ([returns], [behaviours]) -- scalars and traces, never eps."""
-    theta, sigma, seed, policy = shared
-    key, task = job
-    env.set_task(task)
-    if key is None:
-        r, b = rollout(env, theta, seed, policy)
-        return [r], [b]
-    eps = perturbation(key, theta.size)
-    r1, b1 = rollout(env, theta + sigma * eps, seed, policy)
-    r2, b2 = rollout(env, theta - sigma * eps, seed, policy)
-    return [r1, r2], [b1, b2]
-
-
-def episodes_lockstep(envs, shared, jobs):
-    """[episodes(env, shared, job) for job in jobs], every episode on its own environment
-    of `envs` (one per episode), all in lockstep (`rollouts`): the same numbers."""
-    theta, sigma, seed, _ = shared
-    thetas, tasks, ends = [], [], []
-    for key, task in jobs:
-        if key is None:
-            members = [theta]
-        else:
-            eps = perturbation(key, theta.size)
-            members = [theta + sigma * eps, theta - sigma * eps]    # as episodes computes them
-        thetas += members
-        tasks += [task] * len(members)
-        ends.append(len(thetas))
-    for env, task in zip(envs, tasks):
-        env.set_task(task)
-    results = rollouts(envs, np.array(thetas), seed)                # thetas (K, d)
-    return [([r for r, _ in results[i:j]], [b for _, b in results[i:j]])
-            for i, j in zip([0, *ends], ends)]
-
-
-def _run(fn, shared, items, envs, make_env, lockstep):
-    """[fn(env, shared, item) for item in items] in this process; the lockstep path when it
-    applies: evaluate's episodes of the default MLP from a given reset seed."""
-    if lockstep and fn is episodes and shared[3] is mlp_policy and shared[2] is not None:
-        n = sum(1 if key is None else 2 for key, _ in items)
-        return episodes_lockstep(_grow(envs, make_env, n), shared, items)
-    return [fn(envs[0], shared, item) for item in items]
-
-
-def _run_chunk(args):
-    """A pool worker's share: (seconds it took, its results)."""
-    fn, shared, items, lockstep = args
-    start = time.perf_counter()
-    out = _run(fn, shared, items, _envs, _make_env, lockstep)
-    return time.perf_counter() - start, out
-
-
-def ray_pool(processes, initializer=None, initargs=()):
-    """Ray's drop-in multiprocessing Pool (ray.util.multiprocessing.Pool) of `processes`
-    actors, each running initializer(*initargs) (the Evaluator's: _init_worker) and then
-    the same functions as a multiprocessing worker.  Ray is started here if it is not running: on the cluster named by RAY_ADDRESS
-    (this directory shipped as the workers' working_dir), else a local Ray on this machine."""
-    import ray                              # optional: requirements-ray.txt
-    from ray.util.multiprocessing import Pool
-    if not ray.is_initialized():
-        here = os.path.dirname(os.path.abspath(__file__))
-        if os.environ.get("RAY_ADDRESS"):
-            ray.init(runtime_env={"working_dir": here, "excludes": [".git", "results", "runs"]},
-                     log_to_driver=False)
-        else:
-            path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
-            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                     runtime_env={"env_vars": {"PYTHONPATH": path}})    # the actors import nes
-    return Pool(processes, initializer=initializer, initargs=initargs)
-
-
-class Evaluator:
-    """Evaluates theta and its antithetic population, in-process or on a persistent Pool.
-
-    make_env: a picklable callable returning an environment (the workers build their own).
-    workers: 1 runs in this process; N > 1 starts one Pool of N - 1 processes for the
-    whole run, and this process is the N-th worker: it evaluates the first share of the
-    population while the pool evaluates the others, so the pool's round trip overlaps
-    with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
-    'forkserver'.  pool: 'mp' (multiprocessing) or 'ray' (Ray's Pool, see ray_pool; the
-    same worker functions, the same results).  lockstep: evaluate each share with
-    `rollouts` where it applies (the default MLP; other policies take the readable path);
-    False always takes the readable path.  Use as a context manager so the pool never
-    outlives the run.
-    busy_seconds: per map (or evaluate) call, the seconds its slowest worker spent evaluating
-    (rollouts and their perturbations), for benchmark.py."""
-
-    def __init__(self, make_env, workers=1, start_method=None, policy=mlp_policy,
-                 pool="mp", lockstep=True):
-        if pool not in ("mp", "ray"):
-            raise ValueError(f"pool must be 'mp' or 'ray', got {pool!r}")
-        self.workers = workers
-        self.policy = policy
-        self.lockstep = lockstep
-        self.make_env = make_env
-        self.env = make_env()
-        self.envs = [self.env]              # this process's environments (lockstep: one per episode)
-        self.pool = None
-        self.busy_seconds = []
-        self._switch = sys.getswitchinterval()
-        if workers > 1:
-            noise_table()        # built before the workers start, so 'fork' shares it
-            # The pool's handler threads need the GIL to send tasks and take results while
-            # this process computes its share; a 1 ms switch interval (default 5 ms) lets
-            # them in promptly, which halves the pool's overhead per generation here.
-            sys.setswitchinterval(1e-3)
-            if pool == "ray":
-                self.pool = ray_pool(workers - 1, _init_worker, (make_env,))
-            else:
-                ctx = multiprocessing.get_context(start_method)
-                self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
-
-    def map(self, fn, shared, items):
-        """[fn(env, shared, item) for item in items], item i on worker i mod N (worker 0 is
-        this process); results in item order.  fn: a module-level function (it pickles by
-        name); shared: sent once per worker, not once per item."""
-        n = min(self.workers, len(items)) if self.pool else 1
-        chunks = [(fn, shared, items[c::n], self.lockstep) for c in range(n)]
-        pending = self.pool.map_async(_run_chunk, chunks[1:], chunksize=1) if n > 1 else None
-        start = time.perf_counter()
-        mine = _run(fn, shared, chunks[0][2], self.envs, self.make_env, self.lockstep)
-        parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
-        self.busy_seconds.append(max(seconds for seconds, _ in parts))
-        out = [None] * len(items)
-        for c, (_, part) in enumerate(parts):
-            out[c::n] = part
-        return out
-
-    def evaluate(self, theta, task, keys, sigma, seed=None):
-        """theta (d,), keys: m/2 seed keys -> (r_theta, b_theta, f (m,), b (m, ...)).
-
-        Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k; seed is the
-        env.reset seed of every episode.  task: one task for every episode, or a list of
-        m/2 + 1 tasks (theta's, then one per pair: pre-training over a distribution)."""
-        tasks = task if isinstance(task, list) else [task] * (len(keys) + 1)
-        if len(tasks) != len(keys) + 1:
-            raise ValueError(f"{len(tasks)} tasks for {len(keys)} pairs and theta")
-        results = self.map(episodes, (theta, sigma, seed, self.policy), list(zip([None, *keys], tasks)))
-        ([r_theta], [b_theta]), pairs = results[0], results[1:]
-        f = np.array([r for rs, _ in pairs for r in rs], dtype=float)
-        b = np.array([x for _, bs in pairs for x in bs])
-        return r_theta, b_theta, f, b
-
-    def close(self):
-        if self.pool is not None:
-            self.pool.terminate()
-            self.pool.join()
-            self.pool = None
-            sys.setswitchinterval(self._switch)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-# ---------------------------------------------------------------- Algorithm 2
+# ---------------------------------------------------------------- NES generations
 def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
            weight_fn=None, progress=None, fitness="utility", monitor=None):
-    """Run `generations` generations of (instance-weighted) NES from theta on `task`.
+    """`generations` generations of (instance-weighted) NES from theta on `task`: each
+    evaluates theta and its m/2 antithetic pairs, turns the returns into fitness, weights
+    the instances and steps along eq. (13) (eq. (8) when w = 1).
 
-    task: the task of every episode, or a callable task(g) -> a list of m/2 + 1 tasks for
-    generation g (theta's, then one per antithetic pair): NES over a distribution of
-    environments, as the baselines pre-train (the final evaluation uses task(generations)[0]).
-    weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1 (plain NES, eq. (8)).
-    seed_key: a tuple of ints; generation g, pair k uses perturbation(seed_key + (g, k)),
-    and every episode of generation g starts from env.reset(seed=hash(seed_key + (g,))).
-    progress(g, r_theta) is called after each generation.
-    monitor(g, info), if given, is called before each update with info = dict(theta (the
-    theta before the update), r_theta, f (m,) returns, u (m,) fitness fed to eq. (13),
-    w (m,) weights, b (m, ...) behaviours, grad (eq. (13) with w), grad_plain (eq. (8),
-    w = 1)), for telemetry and pictures; it costs one more (m, d) product.
-    fitness: 'utility' (rank_utility of the returns, the authors' code) or 'return' (the
-    raw returns, eqs. (8) and (13) as printed; a non-finite return counts as the worst).
-    Returns theta, the per-generation return of the unperturbed theta (before its update),
-    and the behaviour of the final theta."""
+    task: the task of every episode, or task(g) -> m/2 + 1 tasks for generation g (theta's,
+    then one per pair: NES over a distribution, as the baselines pre-train).
+    weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1.
+    seed_key: a tuple of ints; pair k of generation g uses perturbation(seed_key + (g, k)),
+    every episode of generation g starts from env.reset(seed=reset_seed(seed_key, g)).
+    progress(g, r_theta): called after each generation.  monitor(g, info): called before
+    each update with info = dict(theta (before the update), r_theta, f (m,) returns, u (m,)
+    fitness, w (m,), b (m, ...), grad (eq. (13)), grad_plain (eq. (8))), for pictures.
+    fitness: 'utility' (rank_utility, the authors' code) or 'return' (raw returns as
+    printed; a non-finite one counts as the worst, weights.quality's rule).
+    Returns theta, the return of the unperturbed theta per generation (before its
+    update), and the behaviour of the final theta."""
     if pop % 2 or pop <= 0:
         raise ValueError(f"population must be even and positive, got {pop}")
     returns = []
     for g in range(generations):
-        keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
+        keys = generation_keys(seed_key, g, pop)
         tasks = task(g) if callable(task) else task
         r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma, reset_seed(seed_key, g))
         bad = ~np.isfinite(f)
         if bad.any():
             warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
                           "return; ranked worst", RuntimeWarning, stacklevel=2)
-        if fitness == "utility":
-            u = rank_utility(f)
-        else:
-            u = np.where(bad, f[~bad].min() if (~bad).any() else 0.0, f)
+        u = rank_utility(f) if fitness == "utility" else weights.quality(f)
         w = np.ones(pop) if weight_fn is None else weight_fn(g, f, b)
-        eps = antithetic(np.array([perturbation(key, theta.size) for key in keys]))
+        eps = generation_eps(keys, theta.size)
         grad = weighted_gradient(eps, u, w, sigma)
         if monitor is not None:
             monitor(g, dict(theta=theta, r_theta=float(r_theta), f=f, u=u, w=w, b=b, grad=grad,
@@ -445,3 +224,45 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     final = task(generations)[:1] if callable(task) else task
     r_final, b_final, _, _ = evaluator.evaluate(theta, final, [], sigma, reset_seed(seed_key, generations))
     return theta, returns, b_final
+
+
+# ---------------------------------------------------------------- Algorithm 2
+def random_theta(env, seed_key):
+    """A fresh theta for `env`'s observation and action sizes, from the seed key's stream."""
+    return init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                      np.random.default_rng(list(seed_key)))
+
+
+def pretrain(evaluator, task, hp, seed, progress=None):
+    """Algorithm 2, t = 1: theta*_1 by plain NES (eq. (8)) in M_1 from a random theta.
+
+    hp: the settings (pop, sigma, pretrain_generations, pretrain_lr, fitness), e.g. an
+    experiment.Config.  Returns theta*_1, b(pi_theta*_1) and the returns per generation."""
+    theta = random_theta(evaluator.env, (seed, 3))
+    theta, returns, b = evolve(evaluator, theta, task, hp.pretrain_generations, hp.pretrain_lr,
+                               hp.sigma, hp.pop, (seed, 0, 0), progress=progress, fitness=hp.fitness)
+    return theta, b, returns
+
+
+def iwies(evaluator, tasks, metric, hp, seed, start=None, progress=None, monitor=None,
+          make_weight_fn=weights.make_weight_fn):
+    """Algorithm 2 (IW-IES): learn in M_1, then adapt to each change M_2, M_3, ... in turn.
+
+    tasks: [task of M_1, ..., task of M_{K+1}]; metric: 'fs', 'ca', 'n', 'qu' or 'mix'
+    (weights.make_weight_fn); hp: the settings (pop, sigma, generations, lr, fitness, the
+    pre-training's and the temperatures', e.g. an experiment.Config); seed: the ES seed.
+    start: (theta*_1, b*_1) when pre-training is already done (experiment.py caches it).
+    progress(k) -> a per-generation callback for pre-training (k = 0) or change k, or None.
+    Yields (k, theta*_{k+1}, returns per generation, b(pi_theta*_{k+1})) after change k,
+    so the caller can save each change as soon as it is adapted."""
+    theta, b = start if start is not None else pretrain(    # t = 1: theta*_1, b(pi_theta*_1)
+        evaluator, tasks[0], hp, seed, progress and progress(0))[:2]
+    for k in range(1, len(tasks)):                          # the environment changes to M_{k+1}
+        if metric == "fs":                                  # FS: learn from scratch instead
+            theta = random_theta(evaluator.env, (seed, 2, k))
+        weight_fn = make_weight_fn(metric, b, hp)           # w from b(pi_theta*_k): eqs. (14)-(18)
+        theta, returns, b = evolve(                         # NES with eq. (13), from theta*_k
+            evaluator, theta, tasks[k], hp.generations, hp.lr, hp.sigma, hp.pop, (seed, 1, k),
+            weight_fn, progress and progress(k),
+            hp.fitness, monitor)
+        yield k, theta, returns, b                          # theta*_{k+1} and b(pi_theta*_{k+1})

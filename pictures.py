@@ -3,7 +3,7 @@
     python pictures.py --case 2 --metrics n qu mix --workers 1 --save results/pictures
     python pictures.py --case hopper --metrics mix --workers 1 --save results/pictures
 
-One pre-training (run.pretrained, cached like run.py's) and one adaptation to M_2 per
+One pre-training (experiment.pretrained, cached like run.py's) and one adaptation to M_2 per
 metric, with nes.evolve's monitor recording each generation.  Saves, per run:
   map        (navigation) start, goal, obstacle or puddles; theta*'s trajectory in M_1;
              the adapting policy's trajectory in M_2 at a few generations (Figs. 1-2);
@@ -22,11 +22,13 @@ import sys
 
 import numpy as np
 
+import experiment
 import nes
-import run
+import pool
 import weights
+from names import METRIC_NAMES as LABELS, ROBOTS, case_name
 
-LABELS = {"ca": "CA", "n": "IW-IES-N", "qu": "IW-IES-Qu", "mix": "IW-IES-Mix"}
+PICTURED = ("ca", "n", "qu", "mix")     # the metrics adapted from theta*, weighted or not
 
 
 # ---------------------------------------------------------------- telemetry (pure)
@@ -42,15 +44,14 @@ def cosine(a, b):
     return float(a @ b / (na * nb)) if na > 0 and nb > 0 else float("nan")
 
 
-def inverse_temperatures(metric, sched, g):
+def inverse_temperatures(metric, cfg, g):
     """{name: 1/rho at generation g} for the temperatures `metric` uses (0 once rho = inf).
 
-    sched: a run.Schedule (rho_n, rho_q, schedule, decay_*, delta_rho_*, mixing)."""
+    cfg: the settings weights.temperatures reads, and mixing."""
+    rho = dict(zip("nq", weights.temperatures(cfg)))
     names = {"ca": (), "n": ("n",), "qu": ("q",),
-             "mix": ("q",) if sched.mixing == "literal" else ("n", "q")}[metric]
-    return {f"inv_rho_{s}": 1.0 / weights.temperature(
-        g, getattr(sched, f"rho_{s}"), sched.schedule, getattr(sched, f"decay_{s}"),
-        getattr(sched, f"delta_rho_{s}")) for s in names}
+             "mix": ("q",) if cfg.mixing == "literal" else ("n", "q")}[metric]
+    return {f"inv_rho_{s}": 1.0 / rho[s](g) for s in names}
 
 
 def telemetry(g, info, inv_rho):
@@ -63,40 +64,41 @@ def telemetry(g, info, inv_rho):
 # ---------------------------------------------------------------- the runs
 def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
           make_weight_fn=weights.make_weight_fn):
-    """run.adapt for change 1 (same seed key, so the same run), watched by a monitor.
+    """Change 1 of nes.iwies from theta* (the same seed keys as run.py's, so the same run),
+    watched by a monitor.
 
-    make_weight_fn(metric, b_star, sched) -> weight_fn (exercises pass their own).
+    make_weight_fn(metric, b_star, cfg) -> weight_fn (exercises pass their own).
     Returns dict(returns, rows: one telemetry dict a generation, thetas: {g: theta before
     update g} plus the final theta under g = generations, populations: {g: dict(f, b)}
     at the snapshots)."""
-    if metric not in LABELS:
-        raise ValueError(f"pictures adapt from theta*: metric must be one of {list(LABELS)}")
-    sched = run.Schedule(cfg)
+    if metric not in PICTURED:
+        raise ValueError(f"pictures adapt from theta*: metric must be one of {list(PICTURED)}")
     out = dict(rows=[], thetas={}, populations={})
 
     def monitor(g, info):
-        out["rows"].append(telemetry(g, info, inverse_temperatures(metric, sched, g)))
+        out["rows"].append(telemetry(g, info, inverse_temperatures(metric, cfg, g)))
         if g in snapshots:
             out["thetas"][g] = info["theta"].copy()
             out["populations"][g] = dict(f=info["f"].copy(), b=info["b"].copy())
 
-    theta, out["returns"], _, _ = run.adapt(cfg, evaluator, metric, theta_star, b_star, 1,
-                                            lambda msg: None, monitor, make_weight_fn)
+    _, theta, out["returns"], _ = next(nes.iwies(evaluator, cfg.tasks[:2], metric, cfg, cfg.seed,
+                                                 (theta_star, b_star), monitor=monitor,
+                                                 make_weight_fn=make_weight_fn))
     out["thetas"][cfg.generations] = theta
     return out
 
 
-def experiment(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights.make_weight_fn,
+def observe(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights.make_weight_fn,
                log=None):
     """Pre-train theta* in M_1 and adapt it to M_2 with each metric (workers: cfg.workers).
 
     Returns dict(tasks, theta_star, b_star, runs={metric: adapt's dict})."""
     log = log or (lambda msg: None)
-    make_env = make_env or run.env_factory(cfg.case, cfg.horizon)
-    cfg.tasks = run.draw_tasks(cfg, make_env())[:2]      # M_1 and M_2, as run.run draws them
+    make_env = make_env or experiment.env_factory(cfg.case, cfg.horizon)
+    cfg.tasks = experiment.draw_tasks(cfg, make_env())[:2]   # M_1 and M_2, as experiment.run draws them
     res = dict(tasks=cfg.tasks, runs={})
-    with nes.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
-        theta_star, b_star, _ = run.pretrained(cfg, evaluator, cfg.tasks[0], log)
+    with pool.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
+        theta_star, b_star, _ = experiment.pretrained(cfg, evaluator, cfg.tasks[0], log)
         res.update(theta_star=theta_star, b_star=b_star, env=evaluator.env)
         for metric in metrics:
             res["runs"][metric] = adapt(cfg, evaluator, metric, theta_star, b_star, snapshots,
@@ -156,8 +158,7 @@ def map_figure(env, tasks, b_star, traces, metric):
 
 def population_weights(cfg, b_star, g, f, b):
     """{metric: w (m,)}: the weights n, qu and mix would give this population at g."""
-    sched = run.Schedule(cfg)
-    return {m: weights.make_weight_fn(m, b_star, sched)(g, f, b) for m in ("n", "qu", "mix")}
+    return {m: weights.make_weight_fn(m, b_star, cfg)(g, f, b) for m in ("n", "qu", "mix")}
 
 
 def population_figure(env, task, b_star, g, b, w_by_metric, dt=None, v_goal=None):
@@ -261,18 +262,18 @@ def snapshot_generations(generations, given=None):
 
 
 def picture_path(cfg, save_dir, what):
-    name = cfg.case if cfg.case in run.ROBOTS else f"case{cfg.case}"
+    name = cfg.case if cfg.case in ROBOTS else f"case{cfg.case}"
     return os.path.join(save_dir, f"{name}_{what}_seed{cfg.seed}.png")
 
 
 def save_trajectories(cfg, res, save_dir, snaps, tag=""):
-    """The map (navigation) or x-position (robots) picture of each run of `experiment`,
+    """The map (navigation) or x-position (robots) picture of each run of `observe`,
     at the generations `snaps` (which must have been its snapshots)."""
     env, tasks, b_star = res["env"], res["tasks"], res["b_star"]
     saved = []
     for metric, r in res["runs"].items():
         b = {g: behaviour_of(env, r["thetas"][g], tasks[1]) for g in snaps}
-        if cfg.case in run.ROBOTS:
+        if cfg.case in ROBOTS:
             fig, _ = xpos_figure(env.dt, [tasks[0][0], tasks[1][0]], b_star, b, metric, cfg.case)
             saved.append(save(fig, picture_path(cfg, save_dir, f"xpos_{metric}{tag}")))
         else:
@@ -282,10 +283,10 @@ def save_trajectories(cfg, res, save_dir, snaps, tag=""):
 
 
 def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations=(0,), log=None):
-    """Run `experiment` and save every picture; returns the saved paths."""
+    """Run `observe` and save every picture; returns the saved paths."""
     snaps = snapshot_generations(cfg.generations, snapshots)
     pop_gs = sorted({min(max(g, 0), cfg.generations - 1) for g in population_generations})
-    res = experiment(cfg, metrics, set(snaps) | set(pop_gs), log=log)
+    res = observe(cfg, metrics, set(snaps) | set(pop_gs), log=log)
     env, tasks, b_star = res["env"], res["tasks"], res["b_star"]
     saved = save_trajectories(cfg, res, save_dir, snaps)
     for g in pop_gs:            # the population of the first metric's run at generation g
@@ -295,9 +296,9 @@ def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations
                                    dt=getattr(env, "dt", None), v_goal=tasks[1][0])
         saved.append(save(fig, picture_path(cfg, save_dir, f"population_gen{g}_{metrics[0]}")))
     rows = {m: r["rows"] for m, r in res["runs"].items()}
-    title = f"{run.case_name(cfg.case)}, seed {cfg.seed}: weight telemetry"
+    title = f"{case_name(cfg.case)}, seed {cfg.seed}: weight telemetry"
     saved.append(save(telemetry_figure(rows, title)[0], picture_path(cfg, save_dir, "telemetry")))
-    run.write_json(picture_path(cfg, save_dir, "telemetry")[:-4] + ".json", dict(
+    experiment.write_json(picture_path(cfg, save_dir, "telemetry")[:-4] + ".json", dict(
         case=cfg.case, seed=cfg.seed, tasks=[t.tolist() for t in tasks], rows=rows,
         average_return={m: float(np.mean(r["returns"])) for m, r in res["runs"].items()}))
     return saved
@@ -306,7 +307,7 @@ def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, add_help=False, allow_abbrev=False,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--metrics", nargs="+", default=["n", "qu", "mix"], choices=list(LABELS))
+    parser.add_argument("--metrics", nargs="+", default=["n", "qu", "mix"], choices=list(PICTURED))
     parser.add_argument("--save", default=os.path.join("runs", "pictures"), help="PNG directory")
     parser.add_argument("--snapshots", nargs="+", type=int, help="generations on the maps")
     parser.add_argument("--population-generations", nargs="+", type=int, default=[0],
@@ -315,7 +316,7 @@ def main(argv=None):
     if "-h" in rest or "--help" in rest:
         parser.print_help()
         print("\nrun.py's flags:")
-    cfg = run.parse_config(rest)
+    cfg = experiment.parse_config(rest)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     saved = make_pictures(cfg, args.metrics, args.save, args.snapshots,
                           args.population_generations, log)

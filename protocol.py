@@ -15,11 +15,10 @@ import time
 
 import numpy as np
 
-import baselines
-import nes
 import tables
-import weights
-from run import METHOD_NAMES, methods_of, missing, parse_config, run, tag
+from experiment import methods_of, missing, parse_config, run, tag
+from names import BASELINES, METHOD_NAMES, METRICS
+from pool import ray_pool
 
 PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
            "fitness", "schedule", "mixing", "distance", "start_method")
@@ -43,9 +42,10 @@ def protocol_jobs(cfg, columns, root):
     jobs = []
     for column, methods in columns:
         case = column[:-5] if column.endswith("-disc") else column
-        metrics = [m for m in methods if m in weights.METRICS]
-        bases = [m for m in methods if m in baselines.BASELINES]
+        metrics = [m for m in methods if m in METRICS]
+        bases = [m for m in methods if m in BASELINES]
         args = ["--case", case, "--out", os.path.join(root, f"case{column}"), "--resume", "--quiet",
+                "--compare", "none",
                 "--cache", os.path.join(root, "cache"), *(["--discrepancy"] if column != case else []),
                 "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
@@ -77,7 +77,7 @@ def run_protocol(cfg, columns, root, log):
     parallel = cfg.workers > 1 and len(todo) > 1
     todo = [a + ["--workers", "1" if parallel else str(cfg.workers)] for a in todo]
     if parallel and cfg.pool == "ray":
-        pool = nes.ray_pool(min(cfg.workers, len(todo)))
+        pool = ray_pool(min(cfg.workers, len(todo)))
     elif parallel:
         import signal
         pool = multiprocessing.get_context(cfg.start_method).Pool(

@@ -7,7 +7,7 @@
     python tables.py --claims 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
     python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
-Reads every `case*_*_change*_seed*.json` that run.py wrote under the given directories and
+Reads every `case*_*_change*_seed*.json` that run.py (experiment.py) wrote under the given directories and
 prints a Markdown table like the paper's Table IV: one row per method, one column per
 (case, directory), each cell the mean over the files (one file = one environment change
 and seed) +- the standard error of that mean, and how many files it averages.  `--runs` prints one line per results file instead: its
@@ -27,7 +27,7 @@ import sys
 
 import numpy as np
 
-from run import METHOD_NAMES, PAPER, case_name
+from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
 
 
 def mean_se(xs):
@@ -111,13 +111,11 @@ def markdown(directories):
 
 
 # ---------------------------------------------------------------- the paper's layout
-IWIES = ["fs", "ca", "n", "qu", "mix"]
-BASE = ["robust", "so-cma", "hist", "es-maml"]
-ROBOTS = ["swimmer", "hopper", "halfcheetah"]
+IWIES, BASE = list(METRICS), list(BASELINES)
 # Table n: (columns, rows) -- a column is a case tag ('1-disc': the discrepancy study).
 # The paper's "IW-IES" row in Tables II, III, VI, VII is IW-IES-Mix.
 TABLES = {2: (["1", "2"], BASE + ["mix"]), 3: (["1", "1-disc"], BASE + ["mix"]),
-          4: (["1", "2"], IWIES), 6: (["3"], BASE + IWIES), 7: (ROBOTS, BASE + IWIES)}
+          4: (["1", "2"], IWIES), 6: (["3"], BASE + IWIES), 7: (list(ROBOTS), BASE + IWIES)}
 # Fig. n: one (case tag, methods) per panel
 FIGURES = {3: [("1", BASE + ["mix"]), ("2", BASE + ["mix"])], 4: [("1-disc", BASE + ["mix"])],
            5: [("1", IWIES), ("2", IWIES)], 7: [("3", BASE + ["mix"]), ("3", IWIES)],

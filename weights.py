@@ -9,6 +9,8 @@ temperature 1/rho falls linearly to 0, after which w = 1).
 """
 import numpy as np
 
+import names
+
 
 # ---------------------------------------------------------------- eqs. (14), (16), (20)
 def nav_distance(b, b_star):
@@ -129,24 +131,34 @@ def temperature(g, rho0, schedule, decay_generations, delta_rho):
 
 
 # ---------------------------------------------------------------- IW-IES variants
-METRICS = ("fs", "ca", "n", "qu", "mix")
+METRICS = names.METRICS
+
+
+def temperatures(cfg):
+    """(rho_N(g), rho_Qu(g)): the novelty and quality temperatures of a configuration.
+
+    cfg supplies rho_n, rho_q (initial temperatures), schedule, decay_n, decay_q (the
+    fractions of cfg.generations over which the authors' 1/rho falls to 0) and
+    delta_rho_n, delta_rho_q (the paper's increments)."""
+    def rho_n(g):
+        return temperature(g, cfg.rho_n, cfg.schedule, cfg.decay_n * cfg.generations, cfg.delta_rho_n)
+
+    def rho_q(g):
+        return temperature(g, cfg.rho_q, cfg.schedule, cfg.decay_q * cfg.generations, cfg.delta_rho_q)
+    return rho_n, rho_q
 
 
 def make_weight_fn(metric, b_star, cfg):
     """The weight_fn(g, f, b) of nes.evolve for `metric`, or None for FS / CA (w = 1).
 
-    cfg supplies rho_n, rho_q (initial temperatures), schedule, mixing ('product' or
-    'literal'), decay_n, decay_q (generations), delta_rho_n, delta_rho_q, and distance
-    ('mean' or 'l2', see distance_fn)."""
+    cfg supplies the temperatures (see `temperatures`), mixing ('product' or 'literal')
+    and distance ('mean' or 'l2', see distance_fn)."""
     if metric in ("fs", "ca"):
         return None
+    if metric not in METRICS:
+        raise ValueError(f"unknown metric {metric!r}")
     distance = distance_fn(getattr(cfg, "distance", "mean"), b_star)
-
-    def rho_n(g):
-        return temperature(g, cfg.rho_n, cfg.schedule, cfg.decay_n, cfg.delta_rho_n)
-
-    def rho_q(g):
-        return temperature(g, cfg.rho_q, cfg.schedule, cfg.decay_q, cfg.delta_rho_q)
+    rho_n, rho_q = temperatures(cfg)
 
     def weight_fn(g, f, b):
         if metric == "n":
@@ -157,7 +169,4 @@ def make_weight_fn(metric, b_star, cfg):
         if cfg.mixing == "literal":
             return mixing_weights(N, Qu, rho_q(g))
         return product_mixing_weights(N, Qu, rho_n(g), rho_q(g))
-
-    if metric not in METRICS:
-        raise ValueError(f"unknown metric {metric!r}")
     return weight_fn

@@ -20,6 +20,7 @@ import numpy as np
 
 import envs_nav
 import nes
+import pool
 import weights
 
 
@@ -185,7 +186,7 @@ def check_6(ans):
     b_star = nes.rollout(env, nes.init_theta(2, 2, np.random.default_rng(1)))[1]
     theta = nes.init_theta(2, 2, np.random.default_rng(0))
     wf = lambda g, f, b: weights.product_mixing_weights(weights.novelty(b, b_star), f, 0.1, 2.0)
-    with nes.Evaluator(lambda: envs_nav.make(1, 15), 1) as ev:
+    with pool.Evaluator(lambda: envs_nav.make(1, 15), 1) as ev:
         run = lambda fn: nes.evolve(ev, theta, task, 3, 0.05, 0.05, 4, (0, 1), weight_fn=fn)[0]
         expect(np.array_equal(run(ans.switch_off(wf, 0)), run(None)),
                "on a real run, switch_off(weight_fn, 0) should give exactly CA's theta")

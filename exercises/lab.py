@@ -16,31 +16,33 @@ import tempfile
 
 import numpy as np
 
+import experiment
 import pictures
-import run
 import weights
+from names import METRIC_NAMES
 
 
 def novelty_by(distance):
-    """make_weight_fn for pictures.experiment: IW-IES-N with `distance` in eq. (14)."""
-    def make(metric, b_star, sched):
+    """make_weight_fn for pictures.observe: IW-IES-N with `distance` in eq. (14)."""
+    def make(metric, b_star, cfg):
+        rho_n, _ = weights.temperatures(cfg)
+
         def weight_fn(g, f, b):
-            rho = weights.temperature(g, sched.rho_n, sched.schedule, sched.decay_n, sched.delta_rho_n)
-            return weights.novelty_weights(distance(b, b_star), rho)
+            return weights.novelty_weights(distance(b, b_star), rho_n(g))
         return weight_fn
     return make
 
 
 def report(label, res):
     for metric, r in res["runs"].items():
-        print(f"{label:<28} {pictures.LABELS[metric]:<11} average return {np.mean(r['returns']):8.2f}"
+        print(f"{label:<28} {METRIC_NAMES[metric]:<11} average return {np.mean(r['returns']):8.2f}"
               f" | last 10 generations {np.mean(r['returns'][-10:]):8.2f}", flush=True)
 
 
 def final_position(ans, cfg, args, snaps):
     for label, make in (("eq. (20), whole trace", weights.make_weight_fn),
                         ("final position (yours)", novelty_by(ans.final_position_distance))):
-        res = pictures.experiment(cfg, ["n"], snaps, make_weight_fn=make)
+        res = pictures.observe(cfg, ["n"], snaps, make_weight_fn=make)
         report(label, res)
         pictures.save_trajectories(cfg, res, args.save, snaps, "_final" if "yours" in label else "")
 
@@ -50,11 +52,11 @@ def switch_off(ans, cfg, args, snaps):
     for seed in args.seeds:
         cfg.seed = seed
         for k in args.ks:
-            make = lambda m, b_star, sched, k=k: ans.switch_off(weights.make_weight_fn(m, b_star, sched), k)
-            res = pictures.experiment(cfg, [args.metric], make_weight_fn=make)
+            make = lambda m, b_star, hp, k=k: ans.switch_off(weights.make_weight_fn(m, b_star, hp), k)
+            res = pictures.observe(cfg, [args.metric], make_weight_fn=make)
             table[k].append(float(np.mean(res["runs"][args.metric]["returns"])))
             print(f"seed {seed} k {k:>5}: average return {table[k][-1]:8.2f}", flush=True)
-    print(f"\n{pictures.LABELS[args.metric]}, case {cfg.case}, weights off from generation k "
+    print(f"\n{METRIC_NAMES[args.metric]}, case {cfg.case}, weights off from generation k "
           f"(mean +- standard error over {len(args.seeds)} seeds)")
     for k, avgs in table.items():
         se = np.std(avgs, ddof=1) / np.sqrt(len(avgs)) if len(avgs) > 1 else float("nan")
@@ -65,7 +67,7 @@ def uwall(ans, cfg, args, snaps):
     make_env = functools.partial(ans.UWallNav, cfg.horizon)
     with tempfile.TemporaryDirectory() as cache:        # a fresh theta* for every version of your wall
         cfg.cache = cache
-        res = pictures.experiment(cfg, args.metrics, snaps, make_env=make_env)
+        res = pictures.observe(cfg, args.metrics, snaps, make_env=make_env)
     report("U-shaped wall", res)
     pictures.save_trajectories(cfg, res, args.save, snaps, "_uwall")
 
@@ -87,7 +89,7 @@ def main(argv=None):
     args, rest = parser.parse_known_args(argv)
     fn, n, case = LABS[args.lab]
     ans = importlib.import_module("exercises.reference" if args.reference else f"exercises.ex{n}")
-    cfg = run.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
+    cfg = experiment.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
     fn(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
     return 0
 

@@ -5,6 +5,7 @@ import pytest
 import baselines as B
 import envs_nav
 import nes
+import pool
 
 
 def _sigmoid(x):
@@ -53,7 +54,7 @@ def test_es_maml_inner_step_equals_one_plain_nes_generation():
     theta = nes.init_theta(2, 2, np.random.default_rng(2))
     task = np.array([0.3, -0.2])
     inner = B.inner_step(env, theta, task, 0.05, 8, 1e-2, (4, 2))
-    with nes.Evaluator(envs_nav.GoalNav, 1) as ev:
+    with pool.Evaluator(envs_nav.GoalNav, 1) as ev:
         plain = nes.evolve(ev, theta, task, 1, 1e-2, 0.05, 8, (4, 2))[0]
     np.testing.assert_array_equal(inner, plain)
     assert not np.array_equal(inner, theta)
@@ -74,7 +75,7 @@ def goal_seeker(k=10.0):
 def test_so_cma_finds_the_true_goal_with_a_good_universal_policy():
     make = lambda: B.WithFeature(envs_nav.GoalNav())        # noqa: E731
     goal = np.array([0.31, -0.22])
-    with nes.Evaluator(make, 1) as ev:
+    with pool.Evaluator(make, 1) as ev:
         ev.env.set_task(goal)
         r_true = nes.rollout(ev.env, goal_seeker())[0]
         returns, mu = B.so_cma_search(ev, goal_seeker(), goal, 40, (-0.5, 0.5), (0, 1, 1))
@@ -112,7 +113,7 @@ def test_es_maml_meta_training_is_deterministic_across_worker_counts():
     tasks = B.task_stream(B.train_sampler("1", None), 4, (0, 13, 0))
     out = []
     for workers in (1, 2):
-        with nes.Evaluator(envs_nav.GoalNav, workers) as ev:
+        with pool.Evaluator(envs_nav.GoalNav, workers) as ev:
             out.append(B.meta_train(ev, theta, tasks, 2, 1e-2, 0.05, 4, (0, 13, 0)))
     np.testing.assert_array_equal(out[0][0], out[1][0])
     assert out[0][1] == out[1][1]
@@ -124,7 +125,7 @@ def test_every_method_pretrains_and_transfers(name):
     class Cfg:
         case, pop, sigma, generations, lr, pretrain_lr = "1", 4, 0.05, 2, 1e-2, 1e-2
     m = B.METHODS[name]
-    with nes.Evaluator(m.env_factory(envs_nav.GoalNav), 1, policy=m.policy) as ev:
+    with pool.Evaluator(m.env_factory(envs_nav.GoalNav), 1, policy=m.policy) as ev:
         theta0 = m.init_theta(ev.env, np.random.default_rng(0))
         theta, pre = m.pretrain(ev, theta0, B.task_stream(B.train_sampler("1", ev.env), 4, (0, 9, 0)),
                                 Cfg, (0, 9, 0))

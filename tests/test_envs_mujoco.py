@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import envs_mujoco
 import nes
+import pool
 
 SIZES = {"swimmer": (8, 2), "hopper": (11, 3), "halfcheetah": (20, 6)}
 
@@ -83,7 +84,7 @@ def test_unstable_simulation_ends_with_the_worst_return():
 def test_worker_count_does_not_change_results():
     runs = []
     for workers in (1, 2):
-        with nes.Evaluator(envs_mujoco.Hopper, workers) as ev:
+        with pool.Evaluator(envs_mujoco.Hopper, workers) as ev:
             theta = nes.init_theta(11, 3, np.random.default_rng(0))
             runs.append(nes.evolve(ev, theta, np.array([0.5]), 2, 1e-2, 0.05, 4, (0, 1, 0)))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])

@@ -6,6 +6,7 @@ import pytest
 
 import envs_nav
 import nes
+import pool
 
 
 def test_navigation_policy_has_17154_parameters():
@@ -98,7 +99,7 @@ def test_antithetic_pairs():
 
 def _evolve(workers, start_method=None, generations=3):
     make_env = envs_nav.GoalNav                       # case 1, picklable
-    with nes.Evaluator(make_env, workers, start_method) as ev:
+    with pool.Evaluator(make_env, workers, start_method) as ev:
         theta = nes.init_theta(2, 2, np.random.default_rng(0))
         return nes.evolve(ev, theta, np.array([0.3, -0.2]), generations, 1e-2, 0.05, 8, (5, 0, 0))
 
@@ -115,7 +116,7 @@ def test_results_do_not_depend_on_worker_count_or_start_method():
 
 def test_a_worker_that_raises_stops_the_run_with_its_message():
     with pytest.raises(ValueError, match="task must have 2 numbers"):
-        with nes.Evaluator(envs_nav.GoalNav, 2) as ev:
+        with pool.Evaluator(envs_nav.GoalNav, 2) as ev:
             ev.evaluate(np.zeros(nes.num_params(2, 2)), np.zeros(3), [(0, 0)], 0.05)
     assert multiprocessing.active_children() == []
 
@@ -129,7 +130,7 @@ class NaNEnv(envs_nav.GoalNav):
 
 
 def test_nan_returns_are_ranked_worst_and_theta_stays_finite():
-    with nes.Evaluator(NaNEnv, 1) as ev:
+    with pool.Evaluator(NaNEnv, 1) as ev:
         theta = nes.init_theta(2, 2, np.random.default_rng(0))
         with pytest.warns(RuntimeWarning, match="non-finite"):
             theta, returns, _ = nes.evolve(ev, theta, np.array([0.3, 0.3]), 3, 1e-2, 0.05, 8, (1, 0, 0))
@@ -137,7 +138,7 @@ def test_nan_returns_are_ranked_worst_and_theta_stays_finite():
 
 
 def test_evolve_rejects_odd_population():
-    with nes.Evaluator(envs_nav.GoalNav, 1) as ev, pytest.raises(ValueError, match="even"):
+    with pool.Evaluator(envs_nav.GoalNav, 1) as ev, pytest.raises(ValueError, match="even"):
         nes.evolve(ev, np.zeros(nes.num_params(2, 2)), np.zeros(2), 1, 1e-2, 0.05, 7, (0,))
 
 
@@ -146,7 +147,7 @@ def test_busy_seconds_one_entry_per_evaluation_within_its_wall_time():
     theta = nes.init_theta(2, 2, np.random.default_rng(0))
     keys = [(0, 1, 0, 0, k) for k in range(4)]
     for workers in (1, 2):
-        with nes.Evaluator(envs_nav.GoalNav, workers) as ev:
+        with pool.Evaluator(envs_nav.GoalNav, workers) as ev:
             start = time.perf_counter()
             ev.evaluate(theta, np.array([0.3, 0.3]), keys, 0.05, 0)
             wall = time.perf_counter() - start
@@ -156,7 +157,7 @@ def test_busy_seconds_one_entry_per_evaluation_within_its_wall_time():
 def test_monitor_sees_the_gradient_that_moves_theta():
     seen = []
     w = np.array([2.0, 0, 0, 0, 1, 1, 3, 1])
-    with nes.Evaluator(envs_nav.GoalNav, 1) as ev:
+    with pool.Evaluator(envs_nav.GoalNav, 1) as ev:
         theta0 = nes.init_theta(2, 2, np.random.default_rng(0))
         theta, _, _ = nes.evolve(ev, theta0, np.array([0.3, 0.3]), 2, 1e-2, 0.05, 8, (1, 0, 0),
                                  weight_fn=lambda g, f, b: w,
@@ -178,7 +179,7 @@ def _square_plus_x(env, shared, item):            # module level: it pickles by 
 
 def test_map_keeps_item_order_on_any_worker_count():
     for workers in (1, 2, 3):
-        with nes.Evaluator(envs_nav.GoalNav, workers) as ev:
+        with pool.Evaluator(envs_nav.GoalNav, workers) as ev:
             assert ev.map(_square_plus_x, 10, list(range(7))) == [k * k + 10 for k in range(7)]
             assert ev.map(_square_plus_x, 0, [3]) == [9]
 
@@ -187,7 +188,7 @@ def test_one_task_per_pair_equals_evaluating_each_pair_on_its_own_task():
     theta = nes.init_theta(2, 2, np.random.default_rng(0))
     keys = [(0, 9, k) for k in range(3)]
     tasks = [np.array([0.1 * k, -0.2]) for k in range(4)]
-    with nes.Evaluator(envs_nav.GoalNav, 2) as ev:
+    with pool.Evaluator(envs_nav.GoalNav, 2) as ev:
         r_theta, _, f, _ = ev.evaluate(theta, tasks, keys, 0.05, 0)
         assert r_theta == ev.evaluate(theta, tasks[0], [], 0.05, 0)[0]
         for k, key in enumerate(keys):
@@ -195,3 +196,33 @@ def test_one_task_per_pair_equals_evaluating_each_pair_on_its_own_task():
         assert len(set(f[::2])) == 3                   # the tasks differ, so do the returns
         with pytest.raises(ValueError, match="4 tasks for 2 pairs"):
             ev.evaluate(theta, tasks, keys[:2], 0.05, 0)
+
+
+class _HP:                                         # the settings nes.iwies reads
+    pop, sigma, fitness = 4, 0.05, "utility"
+    pretrain_generations, pretrain_lr, generations, lr = 3, 1e-2, 2, 1e-2
+
+
+def test_algorithm_2_chains_theta_star_and_its_behaviour_through_the_changes():
+    """Change k starts from theta*_k and weights by b(pi_theta*_k), both from change k - 1
+    (t = 1: pre-training); FS starts each change from a fresh random theta instead."""
+    tasks = [np.array([0.2, 0.2]), np.array([-0.3, 0.1]), np.array([0.1, -0.4])]
+    seen, behaviours = [], []
+
+    def make_weight_fn(metric, b_star, hp):
+        behaviours.append(b_star)
+        return lambda g, f, b: np.ones(len(f))
+
+    with pool.Evaluator(lambda: envs_nav.make(1, 10), 1) as ev:
+        theta1, b1, _ = nes.pretrain(ev, tasks[0], _HP, 7)
+        out = list(nes.iwies(ev, tasks, "n", _HP, 7, monitor=lambda g, info: seen.append(info),
+                             make_weight_fn=make_weight_fn))
+        fs = list(nes.iwies(ev, tasks, "fs", _HP, 7, start=(theta1, b1), monitor=lambda g, i: seen.append(i)))
+    assert [k for k, *_ in out] == [1, 2]
+    np.testing.assert_array_equal(seen[0]["theta"], theta1)            # change 1 from theta*_1
+    np.testing.assert_array_equal(behaviours[0], b1)                    # weighted by b(pi_theta*_1)
+    np.testing.assert_array_equal(seen[2]["theta"], out[0][1])         # change 2 from theta*_2
+    np.testing.assert_array_equal(behaviours[1], out[0][3])
+    assert not np.array_equal(seen[4]["theta"], theta1)                 # FS: from scratch
+    assert not np.array_equal(seen[6]["theta"], seen[4]["theta"])       # a new one per change
+    assert len(out[0][2]) == _HP.generations

@@ -1,4 +1,5 @@
 """pictures.py: telemetry on hand-made weights, the runs it draws, and every picture as a PNG."""
+import json
 import os
 import struct
 import subprocess
@@ -9,8 +10,9 @@ import pytest
 
 import envs_nav
 import nes
+import pool
+import experiment
 import pictures
-import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["--pretrain-generations", "3", "--generations", "4", "--horizon", "20", "--pop", "4",
@@ -45,8 +47,7 @@ def test_cosine_on_hand_made_vectors():
 
 
 def test_inverse_temperatures_follow_the_schedule():
-    cfg = run.parse_config(["--case", "1"])        # 1/rho_N 10 -> 0 over 200/3, 1/rho_Qu 0.5 -> 0 over 200
-    sched = run.Schedule(cfg)
+    sched = experiment.parse_config(["--case", "1"])   # 1/rho_N 10 -> 0 over 200/3, 1/rho_Qu 0.5 -> 0 over 200
     it = pictures.inverse_temperatures
     assert it("ca", sched, 0) == {}
     assert it("n", sched, 0) == {"inv_rho_n": pytest.approx(10.0)}
@@ -55,7 +56,7 @@ def test_inverse_temperatures_follow_the_schedule():
     assert mix["inv_rho_n"] == pytest.approx(10 * (1 - 20 / (200 / 3)))
     assert mix["inv_rho_q"] == pytest.approx(0.5 * (1 - 20 / 200))
     assert it("n", sched, 70) == {"inv_rho_n": 0.0}          # past the window: rho = inf
-    literal = run.Schedule(run.parse_config(["--case", "1", "--mixing", "literal"]))
+    literal = experiment.parse_config(["--case", "1", "--mixing", "literal"])
     assert set(it("mix", literal, 0)) == {"inv_rho_q"}       # eq. (18) has one temperature
 
 
@@ -71,19 +72,25 @@ def test_telemetry_row_from_a_hand_made_generation():
 # ---------------------------------------------------------------- the runs
 @pytest.fixture(scope="module")
 def case1(tmp_path_factory):
-    cfg = run.parse_config(["--case", "1", *TINY, "--out", str(tmp_path_factory.mktemp("c1"))])
-    return cfg, pictures.experiment(cfg, ["ca", "n", "qu", "mix"], snapshots={0, 2})
+    cfg = experiment.parse_config(["--case", "1", *TINY, "--out", str(tmp_path_factory.mktemp("c1"))])
+    return cfg, pictures.observe(cfg, ["ca", "n", "qu", "mix"], snapshots={0, 2})
 
 
-def test_experiment_is_the_run_of_run_py(case1):
+def test_experiment_is_the_run_of_run_py(case1, tmp_path):
     """The pictures show run.py's run: same tasks, same theta*, same adaptation returns."""
     cfg, res = case1
-    with nes.Evaluator(run.env_factory(cfg.case, cfg.horizon), 1) as ev:
-        theta_star, b_star, _ = run.pretrained(cfg, ev, res["tasks"][0], lambda m: None)
-        for metric in ("ca", "mix"):
-            _, returns, _, stats = run.adapt(cfg, ev, metric, theta_star, b_star, 1, lambda m: None)
-            assert returns == res["runs"][metric]["returns"]
-            assert stats["max_weight"] == [r["max_w"] for r in res["runs"][metric]["rows"]]
+    out = tmp_path / "run"
+    run_cfg = experiment.parse_config(["--case", "1", *TINY, "--metric", "all", "--out", str(out),
+                                       "--cache", cfg.cache or os.path.join(cfg.out, "cache")])
+    experiment.run(run_cfg, log=lambda m: None)
+    for metric in ("ca", "mix"):
+        with open(experiment.result_path(run_cfg, metric, 1)) as fh:
+            saved = json.load(fh)
+        assert saved["tasks"] == [t.tolist() for t in res["tasks"]]
+        assert saved["returns"] == res["runs"][metric]["returns"]
+        assert saved["population"]["max_weight"] == [r["max_w"] for r in res["runs"][metric]["rows"]]
+    with pool.Evaluator(experiment.env_factory(cfg.case, cfg.horizon), 1) as ev:
+        theta_star, _, _ = experiment.pretrained(run_cfg, ev, res["tasks"][0], lambda m: None)
     np.testing.assert_array_equal(theta_star, res["theta_star"])
 
 
@@ -162,14 +169,14 @@ def test_cli_saves_every_navigation_picture(tmp_path):
 
 
 def test_robot_pictures(tmp_path):
-    cfg = run.parse_config(["--case", "hopper", *TINY, "--horizon", "10", "--out", str(tmp_path)])
+    cfg = experiment.parse_config(["--case", "hopper", *TINY, "--horizon", "10", "--out", str(tmp_path)])
     saved = pictures.make_pictures(cfg, ["qu"], str(tmp_path / "pics"))
     assert [os.path.basename(s) for s in saved] == [
         "hopper_xpos_qu_seed0.png", "hopper_population_gen0_qu_seed0.png",
         "hopper_telemetry_seed0.png"]
     for path in saved:
         png_size(path)
-    env = run.env_factory("hopper", 10)()
+    env = experiment.env_factory("hopper", 10)()
     offsets = {0: np.linspace(0, 0.1, 10), 4: np.linspace(0, 0.2, 10)}
     fig, axes = pictures.xpos_figure(env.dt, [0.3, 0.8], offsets[0], offsets, "qu", "hopper")
     assert len(axes) == 2 == len(fig.axes)

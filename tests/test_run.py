@@ -56,6 +56,27 @@ def test_command_line_adapts_and_saves_results(tmp_path):
     assert last5 > first5 + 10 and last5 > -15, (first5, last5)    # it reached the new goal
     assert os.path.getsize(os.path.join(out, "case1_qu_seed0.png")) > 1000
     assert "Average return" in p.stdout and "pre-train" in p.stdout
+    ca = load(out, 1, "ca")                      # the comparison: CA on the same theta* and change
+    assert ca["tasks"] == r["tasks"] and ca["returns"][0] == r["returns"][0]   # same theta* to start
+    table = p.stdout[p.stdout.index("Average return"):]
+    assert "CA " in table and "IW-IES-Qu" in table and "python run.py --table 4" in table
+
+
+def test_help_shows_every_default():
+    p = cli("--help", timeout=30)
+    options = p.stdout[p.stdout.index("options:"):].split("\n  -")[2:]    # after -h
+    assert len(options) > 30 and all("default" in o for o in options), \
+        [o.split()[0] for o in options if "default" not in o]
+
+
+def test_no_reference_outside_the_repository():
+    """A user's clone has only this repository: no file a user sees points to ../shared."""
+    here = os.path.basename(__file__)
+    hits = [os.path.relpath(os.path.join(d, f), ROOT)
+            for d, _, fs in os.walk(ROOT) if ".git" not in d
+            for f in fs if f.endswith((".py", ".md", ".sh", ".txt")) and f != here
+            and "../shared" in open(os.path.join(d, f), errors="replace").read()]
+    assert not hits, hits
 
 
 def test_same_seed_same_returns_any_worker_count_and_cache_reuse(tmp_path):

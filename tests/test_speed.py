@@ -1,4 +1,4 @@
-"""The fast paths give the readable path's numbers: nes.rollouts (lockstep) against
+"""The fast paths give the readable path's numbers: pool.rollouts (lockstep) against
 nes.rollout, the lockstep Evaluator against lockstep=False on any worker count, and
 pool='ray' against the multiprocessing pool.  No timings here: benchmark.py measures."""
 import functools
@@ -11,6 +11,7 @@ import baselines
 import envs_mujoco
 import envs_nav
 import nes
+import pool
 
 H = 30                                   # a short horizon keeps these tests fast
 
@@ -35,7 +36,7 @@ def test_lockstep_rollouts_equal_readable_rollouts_bit_for_bit(name):
     envs = [make_env() for _ in thetas]
     for env in envs:
         env.set_task(task)
-    fast = nes.rollouts(envs, thetas, seed=7)
+    fast = pool.rollouts(envs, thetas, seed=7)
     readable, lengths = [], []
     for theta in thetas:
         readable.append(nes.rollout(envs[0], theta, seed=7))
@@ -54,7 +55,7 @@ def _evolve(make_env, workers, policy=nes.mlp_policy, init=None, **kw):
     theta = (init or nes.init_theta)(*dims, rng)
     tasks = baselines.task_stream(env.sample_task, 8, (0, 5, 0))      # a task per pair
     seen = []
-    with nes.Evaluator(make_env, workers, policy=policy, **kw) as ev:
+    with pool.Evaluator(make_env, workers, policy=policy, **kw) as ev:
         theta, returns, b = nes.evolve(ev, theta, tasks, 3, 1e-2, 0.05, 8, (0, 1, 0),
                                        monitor=lambda g, info: seen.append((info["f"], info["b"])))
         n_envs = len(ev.envs)
@@ -89,7 +90,7 @@ def test_other_policies_take_the_readable_path():
 
 def test_unknown_pool_is_refused():
     with pytest.raises(ValueError, match="pool"):
-        nes.Evaluator(_make(1), 2, pool="dask")
+        pool.Evaluator(_make(1), 2, pool="dask")
 
 
 def test_ray_pool_equals_the_multiprocessing_pool():

@@ -77,7 +77,8 @@ def test_temperature_schedules():
 
 class Cfg:
     rho_n, rho_q, schedule, mixing = 0.1, 2.0, "authors", "product"
-    decay_n, decay_q, delta_rho_n, delta_rho_q = 10, 30, 0.0, 0.0
+    decay_n, decay_q, delta_rho_n, delta_rho_q = 1 / 3, 1.0, 0.0, 0.0   # of 30 generations
+    generations = 30
 
 
 def test_weight_fn_per_metric():

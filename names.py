@@ -1,0 +1,35 @@
+"""Names that several modules share: the methods, the cases, and the paper's numbers.
+
+The bottom of the import graph: every other module may import this one, it imports none.
+"""
+METRIC_NAMES = {"fs": "FS", "ca": "CA", "n": "IW-IES-N", "qu": "IW-IES-Qu", "mix": "IW-IES-Mix"}
+BASELINE_NAMES = {"robust": "Robust", "so-cma": "SO-CMA", "hist": "Hist", "es-maml": "ES-MAML"}
+METRICS = tuple(METRIC_NAMES)          # the IW-IES variants of Table IV (FS and CA included)
+BASELINES = tuple(BASELINE_NAMES)      # the four baselines of Tables II, III, VI, VII
+METHOD_NAMES = {**BASELINE_NAMES, **METRIC_NAMES}
+
+ROBOT_NAMES = {"swimmer": "Swimmer", "hopper": "Hopper", "halfcheetah": "HalfCheetah"}
+ROBOTS = tuple(ROBOT_NAMES)
+
+PAPER = {  # the paper's average return over the adaptation generations: Tables II, IV, VI, VII
+    "1": dict(fs=-49.12, ca=-37.94, n=-23.53, qu=-9.34, mix=-8.65,
+              robust=-16.99, **{"so-cma": -25.99, "hist": -17.22, "es-maml": -15.69}),
+    "2": dict(fs=-79.53, ca=-78.48, n=-38.59, qu=-78.50, mix=-31.43,
+              robust=-79.59, **{"so-cma": -79.79, "hist": -79.55, "es-maml": -79.90}),
+    "3": dict(fs=-42.91, ca=-39.67, n=-29.97, qu=-9.70, mix=-8.85,
+              robust=-21.42, **{"so-cma": -17.71, "hist": -31.65, "es-maml": -23.46}),
+    "swimmer": dict(fs=-17.48, ca=15.41, n=17.63, qu=21.14, mix=21.78,
+                    robust=8.22, **{"so-cma": 8.55, "hist": 12.75, "es-maml": 6.62}),
+    "hopper": dict(fs=-8.64, ca=48.35, n=53.19, qu=68.81, mix=70.95,
+                   robust=40.74, **{"so-cma": 36.64, "hist": 48.89, "es-maml": 46.57}),
+    "halfcheetah": dict(fs=-70.12, ca=3.57, n=15.31, qu=29.19, mix=32.48,
+                        robust=6.56, **{"so-cma": -9.49, "hist": -10.63, "es-maml": -4.13}),
+    # Table III: Case I with discrepancy (IW-IES is its -Mix)
+    "1-disc": dict(mix=-11.57, robust=-42.38, **{"so-cma": -51.67, "hist": -38.05, "es-maml": -53.49})}
+
+
+def case_name(case):
+    """'Case 1', 'Hopper', ...; '1-disc' (a results file's Table III column) is 'Case 1, discrepancy'."""
+    if case.endswith("-disc"):
+        return case_name(case[:-5]) + ", discrepancy"
+    return ROBOT_NAMES[case] if case in ROBOTS else f"Case {case}"

@@ -1,0 +1,258 @@
+"""Evaluating a population on workers: the machinery under nes.evolve, none of the paper.
+
+`Evaluator.evaluate` runs the episodes of theta and its m/2 antithetic pairs, in this
+process or spread over a persistent multiprocessing Pool (or Ray's drop-in Pool).  Only
+integer keys, scalars and theta cross a process boundary; each worker rebuilds its eps
+from the keys (nes.perturbation, Algorithm 1).
+
+Speed: each worker runs its share in lockstep (`rollouts`: one batched forward pass per
+layer per step over the share's episodes) instead of one `nes.rollout` after another.
+The numbers are the same bit for bit (tests/test_speed.py checks it), so a reader can
+take `episodes` below (the readable path) as what happens.
+"""
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from typing import Callable, NamedTuple, Optional
+
+import numpy as np
+
+import nes
+
+
+class Population(NamedTuple):
+    """What every job of one evaluation shares, sent once per worker (not once per job)."""
+    theta: np.ndarray          # (d,) the unperturbed parameters
+    sigma: float               # the noise standard deviation
+    seed: Optional[int]        # env.reset seed of every episode
+    policy: Callable           # policy builder, e.g. nes.mlp_policy
+
+
+# ---------------------------------------------------------------- the readable path
+def episodes(env, pop, job):
+    """One job: job = (key or None, task); None evaluates theta itself, a key the pair
+    theta +- sigma eps.  Returns ([returns], [behaviours]) -- scalars and traces, never eps."""
+    key, task = job
+    env.set_task(task)
+    if key is None:
+        r, b = nes.rollout(env, pop.theta, pop.seed, pop.policy)
+        return [r], [b]
+    eps = nes.perturbation(key, pop.theta.size)
+    r1, b1 = nes.rollout(env, pop.theta + pop.sigma * eps, pop.seed, pop.policy)
+    r2, b2 = nes.rollout(env, pop.theta - pop.sigma * eps, pop.seed, pop.policy)
+    return [r1, r2], [b1, b2]
+
+
+# ---------------------------------------------------------------- the lockstep path
+def stacked_layers(thetas, obs_dim, act_dim, hidden=nes.HIDDEN):
+    """nes.unflatten for K thetas (K, d) at once: [(W (K, fan_in, fan_out), b (K, 1, fan_out))], views."""
+    K, layers, k = len(thetas), [], 0
+    for i, o in nes.layer_shapes(obs_dim, act_dim, hidden):
+        layers.append((thetas[:, k:k + i * o].reshape(K, i, o),
+                       thetas[:, k + i * o:k + i * o + o].reshape(K, 1, o)))
+        k += i * o + o
+    return layers
+
+
+def rollouts(envs, thetas, seed):
+    """The MLP's episodes of thetas (K, d) in lockstep, thetas[k] on envs[k]: the same
+    [(return, behaviour)] as [nes.rollout(env, theta, seed) for ...], bit for bit, faster.
+
+    Each step is one batched forward pass per layer, into preallocated buffers, over the
+    episodes still running (restacked when one ends) instead of K separate passes.  Exact:
+    np.matmul over the stack (k, 1, fan_in) @ (k, fan_in, fan_out) calls the same BLAS
+    routine (gemv) on the same numbers per instance as nes.mlp's np.dot(x, W), and the
+    bias, ReLU, tanh and bound are elementwise."""
+    obs_dim, act_dim = envs[0].observation_space.shape[0], envs[0].action_space.shape[0]
+    bound = envs[0].action_space.high
+    obs = [env.reset(seed=seed)[0] for env in envs]
+    totals, running, batch = [0.0] * len(envs), list(range(len(envs))), None
+    while running:
+        if running != batch:                    # the first step, or an episode ended
+            batch = running
+            layers = stacked_layers(thetas[batch], obs_dim, act_dim)    # (k, ...) stacks
+            x = np.array([obs[k] for k in batch], dtype=float)[:, None]  # (k, 1, obs_dim)
+            hs = [np.empty((len(batch), 1, o)) for _, o in nes.layer_shapes(obs_dim, act_dim)]
+        h = x
+        for (W, b), out in zip(layers[:-1], hs):                        # as mlp, k at once
+            h = np.maximum(np.add(np.matmul(h, W, out=out), b, out=out), 0.0, out=out)
+        (W, b), a = layers[-1], hs[-1]
+        np.tanh(np.add(np.matmul(h, W, out=a), b, out=a), out=a)
+        a *= bound                                                      # (k, 1, act_dim)
+        running = []
+        for j, k in enumerate(batch):
+            obs[k], reward, terminated, truncated, _ = envs[k].step(a[j, 0])
+            totals[k] += reward
+            if not (terminated or truncated):
+                x[j, 0] = obs[k]
+                running.append(k)
+    return [(total, env.behaviour()) for total, env in zip(totals, envs)]
+
+
+def episodes_lockstep(envs, pop, jobs):
+    """[episodes(env, pop, job) for job in jobs], every episode on its own environment
+    of `envs` (one per episode), all in lockstep (`rollouts`): the same numbers."""
+    thetas, tasks, ends = [], [], []
+    for key, task in jobs:
+        if key is None:
+            members = [pop.theta]
+        else:
+            eps = nes.perturbation(key, pop.theta.size)
+            members = [pop.theta + pop.sigma * eps, pop.theta - pop.sigma * eps]   # as episodes
+        thetas += members
+        tasks += [task] * len(members)
+        ends.append(len(thetas))
+    for env, task in zip(envs, tasks):
+        env.set_task(task)
+    results = rollouts(envs, np.array(thetas), pop.seed)            # thetas (K, d)
+    return [([r for r, _ in results[i:j]], [b for _, b in results[i:j]])
+            for i, j in zip([0, *ends], ends)]
+
+
+def _grow(envs, make_env, n):
+    """The first n of a process's environments, built from make_env when first needed and
+    reused in every later generation."""
+    while len(envs) < n:
+        envs.append(make_env())
+    return envs[:n]
+
+
+def run_share(fn, shared, items, envs, make_env, lockstep):
+    """[fn(env, shared, item) for item in items] in this process; the lockstep path where
+    it applies: evaluate's episodes of the default MLP from a given reset seed."""
+    if (lockstep and fn is episodes and shared.policy is nes.mlp_policy
+            and shared.seed is not None):
+        n = sum(1 if key is None else 2 for key, _ in items)
+        return episodes_lockstep(_grow(envs, make_env, n), shared, items)
+    return [fn(envs[0], shared, item) for item in items]
+
+
+# ---------------------------------------------------------------- the workers
+_make_env, _envs = None, []     # a worker's environment builder and the environments it built
+
+
+def _init_worker(make_env):
+    global _make_env, _envs
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
+    except ValueError:                                  # not the main thread (a Ray actor's)
+        pass
+    nes.noise_table()                                   # built here, not in the first generation
+    _make_env, _envs = make_env, [make_env()]
+
+
+def _run_chunk(args):
+    """A pool worker's share: (seconds it took, its results)."""
+    fn, shared, items, lockstep = args
+    start = time.perf_counter()
+    out = run_share(fn, shared, items, _envs, _make_env, lockstep)
+    return time.perf_counter() - start, out
+
+
+def ray_pool(processes, initializer=None, initargs=()):
+    """Ray's drop-in multiprocessing Pool (ray.util.multiprocessing.Pool) of `processes`
+    actors, each running initializer(*initargs) (the Evaluator's: _init_worker) and then
+    the same functions as a multiprocessing worker.  Ray is started here if it is not
+    running: on the cluster named by RAY_ADDRESS (this directory shipped as the workers'
+    working_dir), else a local Ray on this machine."""
+    import ray                              # optional: requirements-ray.txt
+    from ray.util.multiprocessing import Pool
+    if not ray.is_initialized():
+        here = os.path.dirname(os.path.abspath(__file__))
+        if os.environ.get("RAY_ADDRESS"):
+            ray.init(runtime_env={"working_dir": here, "excludes": [".git", "results", "runs"]},
+                     log_to_driver=False)
+        else:
+            path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
+            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"PYTHONPATH": path}})    # the actors import nes
+    return Pool(processes, initializer=initializer, initargs=initargs)
+
+
+class Evaluator:
+    """Evaluates theta and its antithetic population, in-process or on a persistent Pool.
+
+    make_env: a picklable callable returning an environment (the workers build their own).
+    workers: 1 runs in this process; N > 1 starts one Pool of N - 1 processes for the
+    whole run, and this process is the N-th worker: it evaluates the first share of the
+    population while the pool evaluates the others, so the pool's round trip overlaps
+    with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
+    'forkserver'.  pool: 'mp' (multiprocessing) or 'ray' (Ray's Pool, see ray_pool; the
+    same worker functions, the same results).  lockstep: evaluate each share with
+    `rollouts` where it applies (the default MLP; other policies take the readable path);
+    False always takes the readable path.  Use as a context manager so the pool never
+    outlives the run.
+    busy_seconds: per map (or evaluate) call, the seconds its slowest worker spent evaluating
+    (rollouts and their perturbations), for benchmark.py."""
+
+    def __init__(self, make_env, workers=1, start_method=None, policy=nes.mlp_policy,
+                 pool="mp", lockstep=True):
+        if pool not in ("mp", "ray"):
+            raise ValueError(f"pool must be 'mp' or 'ray', got {pool!r}")
+        self.workers = workers
+        self.policy = policy
+        self.lockstep = lockstep
+        self.make_env = make_env
+        self.env = make_env()
+        self.envs = [self.env]              # this process's environments (lockstep: one per episode)
+        self.pool = None
+        self.busy_seconds = []
+        self._switch = sys.getswitchinterval()
+        if workers > 1:
+            nes.noise_table()    # built before the workers start, so 'fork' shares it
+            # The pool's handler threads need the GIL to send tasks and take results while
+            # this process computes its share; a 1 ms switch interval (default 5 ms) lets
+            # them in promptly, which halves the pool's overhead per generation here.
+            sys.setswitchinterval(1e-3)
+            if pool == "ray":
+                self.pool = ray_pool(workers - 1, _init_worker, (make_env,))
+            else:
+                ctx = multiprocessing.get_context(start_method)
+                self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
+
+    def map(self, fn, shared, items):
+        """[fn(env, shared, item) for item in items], item i on worker i mod N (worker 0 is
+        this process); results in item order.  fn: a module-level function (it pickles by
+        name); shared: sent once per worker, not once per item."""
+        n = min(self.workers, len(items)) if self.pool else 1
+        chunks = [(fn, shared, items[c::n], self.lockstep) for c in range(n)]
+        pending = self.pool.map_async(_run_chunk, chunks[1:], chunksize=1) if n > 1 else None
+        start = time.perf_counter()
+        mine = run_share(fn, shared, chunks[0][2], self.envs, self.make_env, self.lockstep)
+        parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
+        self.busy_seconds.append(max(seconds for seconds, _ in parts))
+        out = [None] * len(items)
+        for c, (_, part) in enumerate(parts):
+            out[c::n] = part
+        return out
+
+    def evaluate(self, theta, task, keys, sigma, seed=None):
+        """theta (d,), keys: m/2 seed keys -> (r_theta, b_theta, f (m,), b (m, ...)).
+
+        Row 2k of f is theta + sigma eps_k, row 2k+1 is theta - sigma eps_k; seed is the
+        env.reset seed of every episode.  task: one task for every episode, or a list of
+        m/2 + 1 tasks (theta's, then one per pair: pre-training over a distribution)."""
+        tasks = task if isinstance(task, list) else [task] * (len(keys) + 1)
+        if len(tasks) != len(keys) + 1:
+            raise ValueError(f"{len(tasks)} tasks for {len(keys)} pairs and theta")
+        pop = Population(theta, sigma, seed, self.policy)
+        results = self.map(episodes, pop, list(zip([None, *keys], tasks)))
+        ([r_theta], [b_theta]), pairs = results[0], results[1:]
+        f = np.array([r for rs, _ in pairs for r in rs], dtype=float)
+        b = np.array([x for _, bs in pairs for x in bs])
+        return r_theta, b_theta, f, b
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.terminate()
+            self.pool.join()
+            self.pool = None
+            sys.setswitchinterval(self._switch)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
