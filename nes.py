@@ -2,10 +2,10 @@
 
 The policy is a numpy MLP, obs -> 128 -> ReLU -> 128 -> ReLU -> act -> tanh * bound,
 stored as one flat parameter vector theta.  Eqs. (7)-(8): the Gaussian-perturbation
-gradient estimator; eq. (13): its instance-weighted form; Algorithm 1: perturbations
-rebuilt from integer seeds, so only seeds and scalars (plus theta, once per generation)
-cross a process boundary; `evolve`: generations of NES; `iwies`: Algorithm 2, the
-incremental loop over environment changes.  The fitness fed to eq. (13) is the rank
+gradient estimator; eq. (13): its instance-weighted form; `evolve`: generations of NES,
+the loop of Algorithm 1 (the incremental framework), its perturbations rebuilt from
+known integer seeds, so only seeds and scalars (plus theta, once per generation) cross
+a process boundary; `iwies`: Algorithm 2 (IW-IES), pre-training and the changes.  The fitness fed to eq. (13) is the rank
 utility of the authors' code (see `rank_utility`), not the raw return.
 
 Evaluating a population is any object with the method
@@ -64,9 +64,8 @@ def mlp(layers, obs, bound):
 
 
 def mlp_policy(theta, env):
-    """The MLP as a policy for `env`: theta -> act(obs).  A policy builder like this one
-    (a module-level function, so it pickles) is what rollout and Evaluator take; the
-    baselines' Hist LSTM is another."""
+    """The MLP as a policy for `env`: theta -> act(obs).  A policy builder (module-level, so
+    it pickles) as rollout and pool.Evaluator take; the baselines' Hist LSTM is another."""
     layers = unflatten(theta, env.observation_space.shape[0], env.action_space.shape[0])
     bound = env.action_space.high
     return lambda obs: mlp(layers, obs, bound)
@@ -102,7 +101,8 @@ def reset_seed(seed_key, g):
 
 
 def perturbation(key, d):
-    """Algorithm 1: eps ~ N(0, I_d), rebuilt on any process from its integer seed `key`.
+    """eps ~ N(0, I_d), rebuilt on any process from its integer seed `key` (Algorithms
+    1-2: "reconstruct all perturbations using known random seeds").
 
     `key` is a tuple of non-negative ints (run seed, stream, change, generation, pair).
     eps is the slice of the shared noise table at an offset hashed from the key (a
@@ -146,8 +146,7 @@ def gradient_step(theta, grad, lr):
 
 
 def generation_keys(seed_key, g, pop):
-    """The m/2 perturbation keys of generation g of a run keyed by seed_key: pair k of
-    generation g uses perturbation(seed_key + (g, k))."""
+    """The m/2 keys of generation g: pair k uses perturbation(seed_key + (g, k))."""
     return [tuple(seed_key) + (g, k) for k in range(pop // 2)]
 
 
@@ -161,14 +160,12 @@ def antithetic(eps_half):
     return np.stack([eps_half, -eps_half], axis=1).reshape(-1, eps_half.shape[1])
 
 
-
 # ---------------------------------------------------------------- the episode
 def rollout(env, theta, seed=None, policy=mlp_policy):
     """One episode of the deterministic policy theta: (return, behaviour b(pi_theta)).
 
-    seed: passed to env.reset, so an environment with a random initial state starts
-    every instance of a generation from the same state on whichever worker.
-    policy: the policy builder (default: the MLP), called once per episode."""
+    seed: passed to env.reset, so every instance of a generation starts from the same
+    state on whichever worker.  policy: the policy builder, called once per episode."""
     act = policy(theta, env)
     obs, _ = env.reset(seed=seed)
     total = 0.0
@@ -177,7 +174,6 @@ def rollout(env, theta, seed=None, policy=mlp_policy):
         total += reward
         if terminated or truncated:
             return total, env.behaviour()
-
 
 
 # ---------------------------------------------------------------- NES generations
@@ -190,15 +186,13 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     task: the task of every episode, or task(g) -> m/2 + 1 tasks for generation g (theta's,
     then one per pair: NES over a distribution, as the baselines pre-train).
     weight_fn(g, f (m,), b (m, ...)) -> w (m,), or None for w = 1.
-    seed_key: a tuple of ints; pair k of generation g uses perturbation(seed_key + (g, k)),
-    every episode of generation g starts from env.reset(seed=reset_seed(seed_key, g)).
-    progress(g, r_theta): called after each generation.  monitor(g, info): called before
-    each update with info = dict(theta (before the update), r_theta, f (m,) returns, u (m,)
-    fitness, w (m,), b (m, ...), grad (eq. (13)), grad_plain (eq. (8))), for pictures.
+    seed_key: a tuple of ints (generation_keys; every episode of generation g starts from
+    env.reset(seed=reset_seed(seed_key, g))).  progress(g, r_theta): after each generation.
+    monitor(g, info): before each update, info = dict(theta (before it), r_theta, f (m,)
+    returns, u (m,) fitness, w, b, grad (eq. (13)), grad_plain (eq. (8))), for pictures.
     fitness: 'utility' (rank_utility, the authors' code) or 'return' (raw returns as
-    printed; a non-finite one counts as the worst, weights.quality's rule).
-    Returns theta, the return of the unperturbed theta per generation (before its
-    update), and the behaviour of the final theta."""
+    printed; a non-finite one counts as the worst, weights.quality's rule).  Returns theta,
+    the unperturbed theta's return per generation (before its update), the final behaviour."""
     if pop % 2 or pop <= 0:
         raise ValueError(f"population must be even and positive, got {pop}")
     returns = []
@@ -236,8 +230,8 @@ def random_theta(env, seed_key):
 def pretrain(evaluator, task, hp, seed, progress=None):
     """Algorithm 2, t = 1: theta*_1 by plain NES (eq. (8)) in M_1 from a random theta.
 
-    hp: the settings (pop, sigma, pretrain_generations, pretrain_lr, fitness), e.g. an
-    experiment.Config.  Returns theta*_1, b(pi_theta*_1) and the returns per generation."""
+    hp: pop, sigma, pretrain_generations, pretrain_lr, fitness (e.g. an experiment.Config).
+    Returns theta*_1, b(pi_theta*_1) and the returns per generation."""
     theta = random_theta(evaluator.env, (seed, 3))
     theta, returns, b = evolve(evaluator, theta, task, hp.pretrain_generations, hp.pretrain_lr,
                                hp.sigma, hp.pop, (seed, 0, 0), progress=progress, fitness=hp.fitness)
@@ -248,13 +242,11 @@ def iwies(evaluator, tasks, metric, hp, seed, start=None, progress=None, monitor
           make_weight_fn=weights.make_weight_fn):
     """Algorithm 2 (IW-IES): learn in M_1, then adapt to each change M_2, M_3, ... in turn.
 
-    tasks: [task of M_1, ..., task of M_{K+1}]; metric: 'fs', 'ca', 'n', 'qu' or 'mix'
-    (weights.make_weight_fn); hp: the settings (pop, sigma, generations, lr, fitness, the
-    pre-training's and the temperatures', e.g. an experiment.Config); seed: the ES seed.
-    start: (theta*_1, b*_1) when pre-training is already done (experiment.py caches it).
-    progress(k) -> a per-generation callback for pre-training (k = 0) or change k, or None.
-    Yields (k, theta*_{k+1}, returns per generation, b(pi_theta*_{k+1})) after change k,
-    so the caller can save each change as soon as it is adapted."""
+    tasks: [task of M_1, ..., task of M_{K+1}]; metric: fs, ca, n, qu or mix; hp: the
+    settings (e.g. an experiment.Config); seed: the ES seed; start: (theta*_1, b*_1) if
+    pre-training is done (experiment.py caches it); progress(k) -> a per-generation
+    callback for pre-training (k = 0) or change k, or None.  Yields (k, theta*_{k+1},
+    returns per generation, b(pi_theta*_{k+1})) after change k, for the caller to save."""
     theta, b = start if start is not None else pretrain(    # t = 1: theta*_1, b(pi_theta*_1)
         evaluator, tasks[0], hp, seed, progress and progress(0))[:2]
     for k in range(1, len(tasks)):                          # the environment changes to M_{k+1}
@@ -263,6 +255,5 @@ def iwies(evaluator, tasks, metric, hp, seed, start=None, progress=None, monitor
         weight_fn = make_weight_fn(metric, b, hp)           # w from b(pi_theta*_k): eqs. (14)-(18)
         theta, returns, b = evolve(                         # NES with eq. (13), from theta*_k
             evaluator, theta, tasks[k], hp.generations, hp.lr, hp.sigma, hp.pop, (seed, 1, k),
-            weight_fn, progress and progress(k),
-            hp.fitness, monitor)
+            weight_fn, progress and progress(k), hp.fitness, monitor)
         yield k, theta, returns, b                          # theta*_{k+1} and b(pi_theta*_{k+1})
