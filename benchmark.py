@@ -319,7 +319,7 @@ def two_process_slowdown(name, n):
 
 
 def machine(repeats=3):
-    """The three facts README's Speed section rests on, measured here."""
+    """The three facts docs/speed.md rests on, measured here."""
     import sys
     nes.noise_table()
     n = 2000

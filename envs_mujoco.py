@@ -1,4 +1,4 @@
-"""MuJoCo locomotion at a goal velocity (paper Section IV-C, Fig. 6, Table VII).
+"""MuJoCo locomotion at a goal velocity (paper Section IV-C, Fig. 8, Table VII).
 
 Swimmer, Hopper and HalfCheetah must move along +x at a goal velocity v_g that changes
 between environments.  The robots are Gymnasium's standard models, loaded from the
@@ -181,7 +181,7 @@ class HalfCheetah(Locomotion):
     c, ctrl_cost, v_range = 1.0, 1e-2, (0.0, 2.0)
 
     def _obs(self):
-        """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 6."""
+        """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 8."""
         return np.concatenate((self.qpos[1:], self.qvel, self.torso))
 
     def _noise(self):

@@ -1,4 +1,4 @@
-"""2D point navigation in dynamic environments (paper Section IV-B, Figs. 2 and 8).
+"""2D point navigation in dynamic environments (paper Section IV-B, Figs. 2 and 6).
 
 State (x, y) in [-1, 1]^2; action = velocity, clipped to [-0.1, 0.1]^2; reward per step
 -||pos - goal||_2 - 0.05 ||a||^2; the episode ends when |x - gx| < 0.01 and

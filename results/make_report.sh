@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Lay the result sets in results/ out as the paper's tables and figures, and check its claims.
 # Usage: bash results/make_report.sh   (reads only; writes results/report/)
-# Each column reads one directory of results files (see README "Reproducing the paper" for
+# Each column reads one directory of results files (see docs/report.md, "Reproducing the paper" for
 # how many environment changes and seeds each holds).
 set -euo pipefail
 nav=results/navigation; loco=results/locomotion; out=results/report

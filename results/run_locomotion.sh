@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The locomotion runs behind README.md's Table VII comparison.
+# The locomotion runs behind docs/report.md's Table VII comparison.
 # Usage: bash results/run_locomotion.sh FIRST_SEED LAST_SEED [ROBOT ...]
 # Each seed is one independent environment change: its own v_g before and after, and noise.
 set -euo pipefail

@@ -6,6 +6,6 @@ case=$1; first=$2; last=$3
 out=results/navigation/case$case
 for seed in $(seq "$first" "$last"); do
   for metric in n mix; do
-    python run.py --case "$case" --metric "$metric" --distance l2 --seed "$seed" --quiet --out "$out/l2" --cache "$out/cache"
+    python run.py --case "$case" --metric "$metric" --compare none --distance l2 --seed "$seed" --quiet --out "$out/l2" --cache "$out/cache"
   done
 done

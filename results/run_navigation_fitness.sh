@@ -6,6 +6,6 @@ case=$1; first=$2; last=$3
 out=results/navigation/case$case
 for seed in $(seq "$first" "$last"); do
   for metric in ca qu mix; do
-    python run.py --case "$case" --metric "$metric" --fitness return --seed "$seed" --quiet --out "$out/return" --cache "$out/cache"
+    python run.py --case "$case" --metric "$metric" --compare none --fitness return --seed "$seed" --quiet --out "$out/return" --cache "$out/cache"
   done
 done

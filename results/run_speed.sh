@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The measurements behind results/speed.txt and README.md's Speed section, one after
+# The measurements behind results/speed.txt and docs/speed.md, one after
 # another (about 10 minutes).  Run it on an idle machine:
 #   bash results/run_speed.sh 2>&1 | tee -a results/speed.txt
 set -euo pipefail
