@@ -74,7 +74,11 @@ def softmax_weights(score, rho):
 
     score (m,) finite numbers, rho > 0 (rho = inf gives w = 1).  Computed with the
     maximum subtracted, so w is finite and sums to m for any finite scores and rho > 0."""
-    z = np.exp(_log_weights(score, rho))       # in [0, 1], the best is exactly 1
+    score = np.asarray(score, dtype=float)
+    if rho == np.inf:
+        return np.ones(len(score))
+    with np.errstate(over="ignore", under="ignore"):
+        z = np.exp((score - score.max()) / rho)    # in [0, 1], the best is exactly 1
     return len(z) * z / z.sum()
 
 
