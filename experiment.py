@@ -8,11 +8,11 @@ pre-trained policies: CACHE/*.npz, keyed by everything they depend on.
 import argparse
 import dataclasses
 import functools
-import hashlib
-import json
+import importlib.util
 import math
 import os
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -23,6 +23,7 @@ import baselines
 import envs_nav
 import nes
 import pool
+import store
 import weights
 from names import METHOD_NAMES, METRIC_NAMES, ROBOTS, case_name
 
@@ -115,7 +116,11 @@ class Config:
                                 choices=[3, 4, 5, 7, 9, 10])
     quick: bool = arg(False, "a smoke run of the protocol: 2 runs x 1 seed, 6 generations, "
                       "m = 4 (results in OUT/quick)")
-    resume: bool = arg(False, "skip every method whose results files all exist (the protocol always does)")
+    resume: bool = arg(False, "skip every method whose results files all exist, are readable and "
+                       "were made with these settings (the protocol always does)")
+    on_stale: str = arg("stop", "with --resume, a results file made with other settings: stop "
+                        "(exit 2, naming what differs) or recompute (set it aside as *.stale)",
+                        choices=["stop", "recompute"])
     log_every: Optional[int] = arg(None, "print progress every N generations (default: 10 lines a run)")
     quiet: bool = arg(False, "print only the summary")
 
@@ -144,9 +149,12 @@ def parse_config(argv=None, description=__doc__):
         else:
             parser.add_argument(flag, type=kind, default=f.default, help=help,
                                 choices=f.metadata.get("choices"))
-    args = vars(parser.parse_args(argv))
-    cfg = Config(**args)
-    cfg.given = {f.name for f in dataclasses.fields(Config) if args[f.name] != f.default}
+    unset = object()            # argparse leaves a flag that is not given as it finds it
+    args = vars(parser.parse_args(argv, argparse.Namespace(**{
+        f.name: unset for f in dataclasses.fields(Config)})))
+    given = {name for name, v in args.items() if v is not unset}
+    cfg = Config(**{name: v for name, v in args.items() if v is not unset})
+    cfg.given = given
     if cfg.metric is None:
         cfg.metric = "qu" if cfg.baseline is None else "none"
     for name, value in CASE_DEFAULTS[cfg.case].items():
@@ -155,6 +163,8 @@ def parse_config(argv=None, description=__doc__):
     validate(cfg)
     if not is_protocol(cfg):     # one population: theta and m/2 pairs, so no more workers
         cfg.workers = min(cfg.workers, cfg.pop // 2 + 1)
+    elif cfg.pool == "mp":       # independent jobs: no more processes than cores
+        cfg.workers = min(cfg.workers, os.cpu_count() or 1)
     if cfg.delta_rho_n is None:
         cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
     if cfg.delta_rho_q is None:
@@ -166,6 +176,48 @@ def is_protocol(cfg):
     return bool(cfg.table or cfg.figure or cfg.runs or cfg.seeds)
 
 
+# The protocol passes these on to every job; its own are PROTOCOL_OWN, and --runs/--seeds
+# without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.
+PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
+           "fitness", "schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
+           "delta_rho_n", "delta_rho_q", "start_method")
+PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
+ONE_CASE = ("case", "metric", "baseline", "discrepancy")
+SEED_LIMIT = 2 ** 63        # seeds are hashed as 64-bit ints (nes.hash_key): larger ones would wrap
+
+
+def flag(name):
+    return "--" + name.replace("_", "-")
+
+
+def check_mode(cfg):
+    """Every flag given must apply to the mode chosen (one run, or the protocol)."""
+    if is_protocol(cfg):
+        if cfg.table and cfg.figure:
+            fail("--table and --figure: give one (each runs its own protocol)")
+        if cfg.table == 5 and (cfg.runs or cfg.seeds):
+            fail("--table 5 times one Case I run per method and worker count: no --runs/--seeds")
+        allowed = PASS_ON + PROTOCOL_OWN + (() if cfg.table or cfg.figure else ONE_CASE)
+        mode = f"--table {cfg.table}" if cfg.table else f"--figure {cfg.figure}" if cfg.figure else "--runs/--seeds"
+    else:
+        allowed = tuple(f.name for f in dataclasses.fields(Config) if f.name != "quick")
+        mode = "a single run (no --table, --figure, --runs or --seeds)"
+        needs = {"universal_seed": (cfg.baseline is not None, "--baseline"),
+                 "compare": (cfg.metric in ("n", "qu", "mix") and cfg.baseline is None,
+                             "one --metric n, qu or mix and no --baseline"),
+                 "on_stale": (cfg.resume, "--resume")}
+        for name, (ok, what) in needs.items():
+            if name in cfg.given and not ok:
+                fail(f"{flag(name)} applies only with {what}")
+    for name in ("delta_rho_n", "delta_rho_q"):
+        if name in cfg.given and cfg.schedule != "paper":
+            fail(f"{flag(name)} applies only with --schedule paper")
+    extra = sorted(cfg.given - set(allowed), key=[f.name for f in dataclasses.fields(Config)].index)
+    if extra:
+        fail(f"{', '.join(map(flag, extra))} does not apply to {mode}"
+             + (" (it sets the case and methods itself)" if set(extra) & set(ONE_CASE) else ""))
+
+
 def validate(cfg):
     def positive(name, integer=False):
         v = getattr(cfg, name)
@@ -175,9 +227,10 @@ def validate(cfg):
         positive(name, integer=True)
     for name in ("sigma", "lr", "pretrain_lr", "rho_n", "rho_q"):
         positive(name)
-    for name in ("seed", "env_seed"):
-        if getattr(cfg, name) is not None and getattr(cfg, name) < 0:
-            fail(f"--{name.replace('_', '-')} must be >= 0, got {getattr(cfg, name)}")
+    for name in ("seed", "env_seed", "universal_seed"):
+        v = getattr(cfg, name)
+        if v is not None and not 0 <= v < SEED_LIMIT:
+            fail(f"{flag(name)} must be in 0 .. 2**63 - 1, got {v}")
     if cfg.pop % 2:
         fail(f"--pop must be even (antithetic pairs), got {cfg.pop}")
     for name in ("decay_n", "decay_q"):
@@ -196,38 +249,80 @@ def validate(cfg):
             fail(f"--{name} must be in 1..999, got {getattr(cfg, name)}")
     if cfg.log_every is not None and cfg.log_every < 1:
         fail(f"--log-every must be a positive integer, got {cfg.log_every}")
+    check_mode(cfg)
+    if cfg.pool == "ray" and importlib.util.find_spec("ray") is None:
+        fail("--pool ray needs Ray: pip install -r requirements-ray.txt")
+    check_memory(cfg)
+    root = protocol_root(cfg) if is_protocol(cfg) else cfg.out
+    writable("--out", root)
+    writable("--cache", cfg.cache or os.path.join(root, "cache"))
+
+
+def protocol_root(cfg):
+    """Where the protocol keeps its results: OUT/protocol, or OUT/quick for --quick."""
+    return os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
+
+
+def writable(name, path):
+    """Create `path` if needed and check that a file can be written in it (exit 2 if not)."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        fail(f"{name} {path}: cannot write there ({exc.strerror or exc})")
+
+
+def memory_estimate(cfg):
+    """Bytes one run holds at its peak, roughly: the noise table in each process, one
+    generation's perturbations, parameters and behaviours, and the tasks and curves of
+    every change (as floats in arrays and, read back, in lists)."""
+    obs, act = (2, 2) if cfg.case not in ROBOTS else (20, 6)       # HalfCheetah's, the largest
+    d = nes.num_params(obs + 2, act)                                # + SO-CMA's feature
+    generation = cfg.pop * (d * 20 + cfg.horizon * 2 * 8 * 3)
+    changes = (cfg.changes + 1) * 200 + cfg.changes * cfg.generations * 100 * len(METHOD_NAMES)
+    return nes.NOISE_SIZE * 4 * cfg.workers + generation + changes
+
+
+def check_memory(cfg):
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    need = memory_estimate(cfg)
+    if need > total / 2:
+        fail(f"--pop {cfg.pop}, --horizon {cfg.horizon}, --changes {cfg.changes}, --generations "
+             f"{cfg.generations}, --workers {cfg.workers} need about {need / 2 ** 30:.0f} GB, more "
+             f"than half of this machine's {total / 2 ** 30:.0f} GB")
 
 
 # ---------------------------------------------------------------- files
-def write_json(path, obj):
-    """Atomically: a temporary file in the same directory, then rename."""
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=1)
-    os.replace(tmp, path)
+write_json = store.write_json
+
+COMMON = ("case", "discrepancy", "seed", "env_seed", "pop", "sigma", "horizon", "generations",
+          "lr", "pretrain_lr")
+IWIES = ("pretrain_generations", "fitness")
+WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
+            "delta_rho_n", "delta_rho_q")
 
 
-def finite_or_none(xs):
-    return [float(x) if math.isfinite(x) else None for x in xs]
+def settings(config, method):
+    """The settings a results file of `method` depends on, from a configuration (a Config,
+    or a results file's saved `config` dict): what a resume compares before reusing it."""
+    get = config.get if isinstance(config, dict) else functools.partial(getattr, config)
+    names = COMMON + (("universal_seed",) if method in baselines.BASELINES else
+                      IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ()))
+    out = {name: get(name) for name in names}
+    for name in ("env_seed", "universal_seed"):         # None means: --seed
+        if name in out and out[name] is None:
+            out[name] = get("seed")
+    return out
 
 
-def cached(cfg, name, key, compute, log, what):
-    """compute() -> {name: array}, saved as CACHE/{name}-case{case}-{digest}.npz where the
-    digest hashes `key` (everything the arrays depend on); loaded instead when present
-    (and `what` is logged as loaded)."""
-    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-    cache = cfg.cache or os.path.join(cfg.out, "cache")
-    path = os.path.join(cache, f"{name}-case{cfg.case}-{digest}.npz")
-    if os.path.exists(path):
-        with np.load(path) as z:
-            log(f"{what} loaded from {path}")
-            return {k: z[k] for k in z.files if k != "key"}
-    arrays = compute()
-    os.makedirs(cache, exist_ok=True)
-    tmp = f"{path}.tmp{os.getpid()}.npz"
-    np.savez(tmp, **arrays, key=json.dumps(key))
-    os.replace(tmp, path)
-    return arrays
+def saved_settings(r):
+    """A results file's settings: its own (format 2) or derived from its config (format 1)."""
+    return r.get("settings") or settings(r.get("config", {}), r["metric"])
+
+
+def cache_dir(cfg):
+    return cfg.cache or os.path.join(cfg.out, "cache")
 
 
 def pretrained(cfg, evaluator, task, log):
@@ -242,7 +337,7 @@ def pretrained(cfg, evaluator, task, log):
         theta, b, returns = nes.pretrain(evaluator, task, cfg, cfg.seed,
                                          progress(cfg, "pre-train", cfg.pretrain_generations, log))
         return dict(theta=theta, behaviour=b, returns=np.array(returns))
-    z = cached(cfg, "pretrain", key, compute, log, "pre-trained theta*")
+    z = store.cached(cache_dir(cfg), f"pretrain-case{cfg.case}", key, compute, log, "pre-trained theta*")
     return z["theta"], z["behaviour"], z["returns"].tolist()
 
 
@@ -339,8 +434,8 @@ def run_baseline(cfg, method, make_env, record, log):
         key = dict(baseline=method.name, case=cfg.case, discrepancy=cfg.discrepancy, seed=useed,
                    pop=cfg.pop, sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.generations,
                    lr=cfg.pretrain_lr, version=1)
-        theta_u = cached(cfg, f"universal-{method.name}", key, compute, log,
-                         f"{method.label}'s universal policy")["theta"]
+        theta_u = store.cached(cache_dir(cfg), f"universal-{method.name}-case{cfg.case}", key, compute,
+                               log, f"{method.label}'s universal policy")["theta"]
         for k in range(1, cfg.changes + 1):
             start = time.perf_counter()
             label = f"{method.label} change {k}/{cfg.changes}"
@@ -350,50 +445,64 @@ def run_baseline(cfg, method, make_env, record, log):
 
 
 def run(cfg, log=print):
-    """The whole experiment for one configuration; returns {method: [avg per change]}."""
+    """The whole experiment for one configuration: every requested method whose results
+    are not already on disk (with --resume), one results file per change as soon as it
+    is adapted; then the learning curves of every requested method from disk (also when
+    interrupted).  Returns ({method: [average return per change]}, saved paths)."""
     make_env = env_factory(cfg.case, cfg.horizon)
     cfg.tasks = draw_tasks(cfg, make_env())
     metrics, methods = methods_of(cfg)
     os.makedirs(cfg.out, exist_ok=True)
     if cfg.resume:
         metrics, methods = missing(cfg, metrics), missing(cfg, methods)
-    saved, curves, table = [], {}, {}
+    saved = []
     config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
 
     def record(method, k, returns, seconds, stats):
-        avg = float(np.mean(returns))
-        curves.setdefault(method, []).append(np.array(returns))
-        table.setdefault(method, []).append(avg)
         path = result_path(cfg, method, k)
-        write_json(path, dict(case=cfg.case, metric=method, seed=cfg.seed, change=k,
-                              discrepancy=cfg.discrepancy, config=config,
-                              tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()],
-                              returns=finite_or_none(returns), average_return=avg,
-                              final_return=finite_or_none(returns[-1:])[0],
-                              seconds=seconds, population=stats))
+        store.write_json(path, dict(
+            format=store.FORMAT, case=cfg.case, metric=method, seed=cfg.seed, change=k,
+            discrepancy=cfg.discrepancy, settings=settings(cfg, method), config=config,
+            tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()], returns=list(returns),
+            average_return=float(np.mean(returns)), final_return=returns[-1],
+            seconds=seconds, population=stats))
         saved.append(path)
 
-    if metrics:
-        with pool.Evaluator(make_env, cfg.workers, cfg.start_method, pool=cfg.pool) as evaluator:
-            start = pretrained(cfg, evaluator, cfg.tasks[0], log)[:2]     # theta*_1, b*_1
-            for metric in metrics:
-                stats = {}
-                label = lambda k, m=metric: f"{METRIC_NAMES[m]} change {k}/{cfg.changes}"   # noqa: E731
-                changes = nes.iwies(evaluator, cfg.tasks, metric, cfg, cfg.seed, start,
-                                    lambda k: progress(cfg, label(k), cfg.generations, log),
-                                    make_weight_fn=recording(cfg, stats))
-                clock = time.perf_counter()
-                for k, _, returns, _ in changes:
-                    record(metric, k, returns, time.perf_counter() - clock, dict(stats))
+    try:
+        if metrics:
+            with pool.Evaluator(make_env, cfg.workers, cfg.start_method, pool=cfg.pool) as evaluator:
+                start = pretrained(cfg, evaluator, cfg.tasks[0], log)[:2]     # theta*_1, b*_1
+                for metric in metrics:
+                    stats = {}
+                    label = lambda k, m=metric: f"{METRIC_NAMES[m]} change {k}/{cfg.changes}"  # noqa: E731
+                    changes = nes.iwies(evaluator, cfg.tasks, metric, cfg, cfg.seed, start,
+                                        lambda k: progress(cfg, label(k), cfg.generations, log),
+                                        make_weight_fn=recording(cfg, stats))
                     clock = time.perf_counter()
-    for name in methods:
-        run_baseline(cfg, baselines.METHODS[name], make_env, record, log)
-    if curves:
-        label = "+".join([cfg.metric] * (cfg.metric != "none") + [f"baseline-{cfg.baseline}"] * bool(cfg.baseline))
-        png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
-        plot_curves(png, cfg, curves)
-        saved.append(png)
-    return table, saved
+                    for k, _, returns, _ in changes:
+                        record(metric, k, returns, time.perf_counter() - clock, dict(stats))
+                        clock = time.perf_counter()
+        for name in methods:
+            run_baseline(cfg, baselines.METHODS[name], make_env, record, log)
+    finally:                    # the curves of what is on disk, even after Ctrl-C
+        curves = on_disk(cfg, sum(methods_of(cfg), ()))
+        if curves:
+            label = "+".join([cfg.metric] * (cfg.metric != "none") + [f"baseline-{cfg.baseline}"] * bool(cfg.baseline))
+            png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
+            plot_curves(png, cfg, curves)
+            saved.append(png)
+    return {m: [float(np.mean(r)) for r in runs] for m, runs in curves.items()}, saved
+
+
+def on_disk(cfg, methods):
+    """{method: [returns of change 1, 2, ...]} of this configuration's results files, for
+    the methods whose every change up to --changes is on disk and readable."""
+    curves = {}
+    for m in methods:
+        results = [store.read_result(result_path(cfg, m, k)) for k in range(1, cfg.changes + 1)]
+        if all(results):
+            curves[m] = [np.array([np.nan if x is None else x for x in r["returns"]]) for r in results]
+    return curves
 
 
 def methods_of(cfg):
@@ -409,6 +518,23 @@ def result_path(cfg, method, k):
 
 
 def missing(cfg, methods):
-    """The methods of `methods` with a results file still to write."""
-    return tuple(m for m in methods if not all(os.path.exists(result_path(cfg, m, k))
-                                               for k in range(1, cfg.changes + 1)))
+    """The methods of `methods` with a results file still to write: missing, unreadable
+    (set aside by store.read_result) or made by other settings.  A file of other settings
+    stops the run (exit 2, naming the files and what differs), or with --on-stale
+    recompute (the protocol's) is set aside as *.stale and recomputed."""
+    todo, stale = [], []
+    for m in methods:
+        for k in range(1, cfg.changes + 1):
+            path = result_path(cfg, m, k)
+            r = store.read_result(path)
+            diff = r and store.differences(saved_settings(r), settings(cfg, m))
+            if diff and cfg.on_stale == "recompute":
+                store.set_aside(path, f"was made with other settings ({'; '.join(diff)})", "stale")
+            elif diff:
+                stale.append(f"{path} ({'; '.join(diff)})")
+            if (r is None or diff) and m not in todo:
+                todo.append(m)
+    if stale:
+        fail(f"--resume: {len(stale)} results file(s) were made with other settings: "
+             + ", ".join(stale) + "; use another --out, or --on-stale recompute")
+    return tuple(todo)

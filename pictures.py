@@ -25,6 +25,7 @@ import numpy as np
 import experiment
 import nes
 import pool
+import store
 import weights
 from names import METRIC_NAMES as LABELS, ROBOTS, case_name
 
@@ -298,7 +299,7 @@ def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations
     rows = {m: r["rows"] for m, r in res["runs"].items()}
     title = f"{case_name(cfg.case)}, seed {cfg.seed}: weight telemetry"
     saved.append(save(telemetry_figure(rows, title)[0], picture_path(cfg, save_dir, "telemetry")))
-    experiment.write_json(picture_path(cfg, save_dir, "telemetry")[:-4] + ".json", dict(
+    store.write_json(picture_path(cfg, save_dir, "telemetry")[:-4] + ".json", dict(
         case=cfg.case, seed=cfg.seed, tasks=[t.tolist() for t in tasks], rows=rows,
         average_return={m: float(np.mean(r["returns"])) for m, r in res["runs"].items()}))
     return saved

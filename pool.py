@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from typing import Callable, NamedTuple, Optional
 
@@ -130,15 +131,69 @@ def run_share(fn, shared, items, envs, make_env, lockstep):
 
 
 # ---------------------------------------------------------------- the workers
+class WorkerDied(RuntimeError):
+    """A pool process ended while the run needed it (e.g. the kernel's out-of-memory killer)."""
+
+
+def watch_parent():
+    """In a pool process: exit within a second of the process that started it ending,
+    whatever ended it (SIGKILL included), so that no worker outlives its run."""
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def init_process():
+    """Every pool process: Ctrl-C is the parent's to handle, SIGTERM ends it at once (even
+    if the parent's handler was inherited by fork), and it dies with its parent."""
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    except ValueError:                                  # not the main thread (a Ray actor's)
+        return
+    watch_parent()
+
+
+def processes(pool):
+    """The processes of a multiprocessing Pool (none for Ray's), to watch while waiting."""
+    return list(getattr(pool, "_pool", []))
+
+
+def check_alive(procs):
+    """Raise WorkerDied if one of `procs` has ended (a Pool's processes never end on their own)."""
+    for p in procs:
+        if p.exitcode is not None:
+            how = (f"killed by {signal.Signals(-p.exitcode).name}" if p.exitcode < 0
+                   else f"exit code {p.exitcode}")
+            raise WorkerDied(f"worker process {p.pid} died ({how}; the out-of-memory killer "
+                             "sends SIGKILL); the run stops, finished results are saved")
+
+
+def completed(results, procs, poll=0.2):
+    """Yield each AsyncResult's value as it finishes, checking every `poll` seconds that no
+    process of the pool died (a multiprocessing Pool would wait for its task forever)."""
+    results = list(results)
+    while results:
+        done = [r for r in results if r.ready()]
+        if not done:
+            check_alive(procs)
+            results[0].wait(poll)
+            continue
+        for r in done:
+            results.remove(r)
+            yield r.get()
+
+
 _make_env, _envs = None, []     # a worker's environment builder and the environments it built
 
 
 def _init_worker(make_env):
     global _make_env, _envs
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
-    except ValueError:                                  # not the main thread (a Ray actor's)
-        pass
+    init_process()
     nes.noise_table()                                   # built here, not in the first generation
     _make_env, _envs = make_env, [make_env()]
 
@@ -211,6 +266,7 @@ class Evaluator:
             else:
                 ctx = multiprocessing.get_context(start_method)
                 self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
+        self.procs = processes(self.pool)       # watched while waiting: see completed
 
     def map(self, fn, shared, items):
         """[fn(env, shared, item) for item in items], item i on worker i mod N (worker 0 is
@@ -221,7 +277,8 @@ class Evaluator:
         pending = self.pool.map_async(_run_chunk, chunks[1:], chunksize=1) if n > 1 else None
         start = time.perf_counter()
         mine = run_share(fn, shared, chunks[0][2], self.envs, self.make_env, self.lockstep)
-        parts = [(time.perf_counter() - start, mine)] + (pending.get() if pending else [])
+        parts = [(time.perf_counter() - start, mine)] + (next(completed([pending], self.procs))
+                                                          if pending else [])
         self.busy_seconds.append(max(seconds for seconds, _ in parts))
         out = [None] * len(items)
         for c, (_, part) in enumerate(parts):

@@ -15,13 +15,15 @@ import time
 
 import numpy as np
 
+import store
 import tables
-from experiment import methods_of, missing, parse_config, run, tag
+from experiment import (PASS_ON, methods_of, missing, parse_config, protocol_root, run,
+                        saved_settings, settings, tag)
 from names import BASELINES, METHOD_NAMES, METRICS
-from pool import ray_pool
+from pool import completed, init_process, processes, ray_pool
 
-PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
-           "fitness", "schedule", "mixing", "distance", "start_method")
+SEEDS = ("seed", "env_seed", "universal_seed")      # differ from job to job of one column
+
 QUICK = dict(generations=6, pretrain_generations=6, pop=4)
 
 
@@ -45,12 +47,14 @@ def protocol_jobs(cfg, columns, root):
         metrics = [m for m in methods if m in METRICS]
         bases = [m for m in methods if m in BASELINES]
         args = ["--case", case, "--out", os.path.join(root, f"case{column}"), "--resume", "--quiet",
-                "--compare", "none",
-                "--cache", os.path.join(root, "cache"), *(["--discrepancy"] if column != case else []),
+                "--on-stale", "recompute", "--cache", cfg.cache or os.path.join(root, "cache"),
+                *(["--discrepancy"] if column != case else []),
                 "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
+                *(["--compare", "none"] if len(metrics) == 1 and not bases else []),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
                 *flags(settings)]
-        jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s), "--universal-seed", str(s)]
+        jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s),
+                         *(["--universal-seed", str(s)] if bases else [])]
                  for r in range(R) for s in range(S)]
     return jobs
 
@@ -62,11 +66,16 @@ def _protocol_job(args):
     return args, table, time.perf_counter() - start
 
 
+def value(args, flag):
+    return args[args.index(flag) + 1]
+
+
 def run_protocol(cfg, columns, root, log):
-    """Run every job whose results are not all on disk.  With --workers N > 1 and more
-    than one job, N jobs run at once, one process each (independent runs scale better
-    than splitting one population, and fill a cluster with more cores than a population
-    has instances: --pool ray); a single job uses the workers for its population."""
+    """Run every job whose results are not all on disk, readable and of these settings.
+    With --workers N > 1 and more than one job, N jobs run at once, one process each
+    (independent runs scale better than splitting one population, and fill a cluster with
+    more cores than a population has instances: --pool ray); a single job uses the workers
+    for its population.  A pool process that dies stops the protocol (pool.WorkerDied)."""
     jobs = protocol_jobs(cfg, columns, root)
     todo = []
     for args in jobs:
@@ -77,35 +86,44 @@ def run_protocol(cfg, columns, root, log):
     parallel = cfg.workers > 1 and len(todo) > 1
     todo = [a + ["--workers", "1" if parallel else str(cfg.workers)] for a in todo]
     if parallel and cfg.pool == "ray":
-        pool = ray_pool(min(cfg.workers, len(todo)))
+        workers = ray_pool(min(cfg.workers, len(todo)))
     elif parallel:
-        import signal
-        pool = multiprocessing.get_context(cfg.start_method).Pool(
-            min(cfg.workers, len(todo)), initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN))
+        workers = multiprocessing.get_context(cfg.start_method).Pool(
+            min(cfg.workers, len(todo)), initializer=init_process)
     else:
-        pool = None
-    value = lambda args, flag: args[args.index(flag) + 1]        # noqa: E731
+        workers = None
     # run 0's jobs first, to the end: they pre-train the universal policies later runs load
     first = [a for a in todo if value(a, "--env-seed") == "0"]
     batches = [first, [a for a in todo if a not in first]]
     try:
         i = 0
         for batch in batches:
-            for args, table, seconds in (pool.imap_unordered(_protocol_job, batch) if pool
-                                         else map(_protocol_job, batch)):
+            for args, table, seconds in (
+                    completed([workers.apply_async(_protocol_job, (a,)) for a in batch], processes(workers))
+                    if workers else map(_protocol_job, batch)):
                 i += 1
                 cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
                 log(f"[{i}/{len(todo)}] {os.path.basename(value(args, '--out'))} env-seed "
                     f"{value(args, '--env-seed')} seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
     finally:
-        if pool is not None:
-            pool.terminate()
-            pool.join()
+        if workers is not None:
+            workers.terminate()
+            workers.join()
+    return jobs
+
+
+def of_these_jobs(jobs, column_dir):
+    """keep(results file) for tables.py: only the files the protocol's jobs for this column
+    directory made with its settings (not older runs or other settings left in it)."""
+    mine = [parse_config(a) for a in jobs if value(a, "--out") == column_dir]
+    runs = {(c.seed, c.env_seed) for c in mine}
+    return lambda r: ((r["seed"], tables.run_of(r)) in runs and bool(mine) and
+                      not store.differences(saved_settings(r), settings(mine[0], r["metric"]), ignore=SEEDS))
 
 
 def main(cfg, log):
     """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report."""
-    root = os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
+    root = protocol_root(cfg)
     if cfg.table == 5:
         return runtime(cfg, os.path.join(root, "table5"), log)
     if cfg.table:
@@ -114,17 +132,19 @@ def main(cfg, log):
         columns = tables.FIGURES[cfg.figure]
     else:
         columns = [(tag(cfg), list(sum(methods_of(cfg), ())))]
-    run_protocol(cfg, columns, root, log)
+    jobs = run_protocol(cfg, columns, root, log)
+    dirs = {t: os.path.join(root, f"case{t}") for t, _ in columns}
+    keep = {t: of_these_jobs(jobs, d) for t, d in dirs.items()}
     if cfg.figure:
         path = os.path.join(root, f"figure{cfg.figure}.png")
-        tables.paper_figure(cfg.figure, root, path)
+        tables.paper_figure(cfg.figure, dirs, path, keep)
         print(f"saved {path}")
         return
     if cfg.table:
-        text = f"Table {cfg.table} (ours beside the paper's)\n\n" + tables.paper_table(cfg.table, root)
+        text = f"Table {cfg.table} (ours beside the paper's)\n\n" + tables.paper_table(cfg.table, dirs, keep)
         path = os.path.join(root, f"table{cfg.table}.md")
     else:
-        text = tables.markdown([os.path.join(root, f"case{tag(cfg)}")])
+        text = tables.markdown([dirs[tag(cfg)]], keep[tag(cfg)])
         path = os.path.join(root, f"case{tag(cfg)}.md")
     with open(path, "w") as fh:
         fh.write(text + "\n")
@@ -134,14 +154,16 @@ def main(cfg, log):
 def runtime(cfg, root, log):
     """Table V: seconds of one Case I adaptation per IW-IES variant at 1, 2, ... workers
     (up to the cores present), one after another so the timings do not compete."""
-    settings = dict(QUICK) if cfg.quick else {}
+    given = dict(QUICK) if cfg.quick else {}
+    given.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
     for w in range(1, (os.cpu_count() or 1) + 1):
         for metric in ("ca", "n", "qu", "mix"):
-            args = ["--case", "1", "--metric", metric, "--workers", str(w), "--resume", "--quiet",
-                    "--out", os.path.join(root, f"workers{w}"), "--cache", os.path.join(root, "cache"),
-                    *flags(settings)]
-            _, table, seconds = _protocol_job(args)
-            if table:
+            args = ["--case", "1", "--metric", metric, "--compare", "none", "--workers", str(w),
+                    "--resume", "--on-stale", "recompute", "--quiet",
+                    "--out", os.path.join(root, f"workers{w}"),
+                    "--cache", cfg.cache or os.path.join(root, "cache"), *flags(given)]
+            if missing(parse_config(args), (metric,)):
+                _, _, seconds = _protocol_job(args)
                 log(f"Table V: {METHOD_NAMES[metric]} at {w} workers: {seconds:.1f} s")
     text = "Table V (ours): adaptation seconds on Case I (speed-up over 1 worker)\n\n" + tables.runtime_table(root)
     with open(os.path.join(root, "table5.md"), "w") as fh:

@@ -11,6 +11,8 @@ theta*_{t-1} with the chosen metric; `--changes K` chains M_1 -> ... -> M_{K+1}.
 Writes one JSON file per (case, metric, change, seed) and a PNG learning curve to --out.
 The protocol (--runs/--seeds, --table N, --figure N) is protocol.py's.
 """
+import os
+import signal
 import sys
 
 import numpy as np
@@ -42,24 +44,37 @@ def print_table(cfg, table):
               f"shows ours change by change).  The paper's protocol: python run.py --table {n}")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the unfinished change stops, the finished ones stay."""
+
+
+def terminate(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None):
     cfg = experiment.parse_config(argv, __doc__)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
+    signal.signal(signal.SIGTERM, terminate)
     try:
         if experiment.is_protocol(cfg):
             protocol.main(cfg, log)
             return 0
         table, saved = experiment.run(cfg, log)
-    except KeyboardInterrupt:
-        print("\ninterrupted: finished results are saved, the unfinished change is not",
-              file=sys.stderr)
-        return 130
-    except Exception as exc:              # a worker's error arrives here with its message
+        print_table(cfg, table)
+        print("\nsaved:", *saved, sep="\n  ")
+        return 0
+    except KeyboardInterrupt as stop:
+        what = "terminated" if isinstance(stop, Terminated) else "interrupted"
+        print(f"\n{what}: finished results are saved (and their curves), the unfinished "
+              "change is not; rerun with --resume to go on", file=sys.stderr)
+        return 143 if isinstance(stop, Terminated) else 130
+    except BrokenPipeError:               # e.g. run.py ... | head -1: stop quietly, as cat would
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except Exception as exc:              # a worker's error (or death) arrives here with its message
         print(f"run.py: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
-    print_table(cfg, table)
-    print("\nsaved:", *saved, sep="\n  ")
-    return 0
 
 
 if __name__ == "__main__":

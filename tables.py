@@ -21,12 +21,12 @@ per method: mean first and final return, and how many runs got above the level.
 (`--table N`, `--figure N`) out as the paper's Tables II-VII and Figs. 3, 4, 5, 7, 9, 10.
 """
 import glob
-import json
 import os
 import sys
 
 import numpy as np
 
+import store
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
 
 
@@ -44,6 +44,20 @@ def files(directory):
     return sorted(glob.glob(os.path.join(directory, "**", "case*_change*_seed*.json"), recursive=True))
 
 
+def load(directory, keep=None):
+    """The readable results files under `directory` (an unreadable one is named in a
+    warning and skipped), those for which keep(r) holds if `keep` is given."""
+    out = [r for r in (store.read_result(p, repair=False) for p in files(directory)) if r]
+    return [r for r in out if keep is None or keep(r)]
+
+
+def diverged(xs):
+    """The numbers of xs that are not None (a diverged run's return is saved as null), and
+    how many were None."""
+    ok = [x for x in xs if x is not None]
+    return ok, len(xs) - len(ok)
+
+
 def first_above(returns, level):
     """1-based generation of the first return above `level`, or None."""
     return next((g + 1 for g, r in enumerate(returns) if r is not None and r > level), None)
@@ -56,8 +70,9 @@ def runs(directories, level=ESCAPED):
     summary = {}
     for d in directories:
         for path in files(d):
-            with open(path) as fh:
-                r = json.load(fh)
+            r = store.read_result(path, repair=False)
+            if r is None:
+                continue
             rets, p = r["returns"], r.get("population")     # older files have no population
             g = first_above(rets, level)
             spread = (f"{np.median(np.subtract(p['novelty_max'][:50], p['novelty_min'][:50])):.3f} | "
@@ -81,18 +96,16 @@ def case_key(r):
     return r["case"] + ("-disc" if r.get("discrepancy") else "")
 
 
-def collect(directory):
+def collect(directory, keep=None):
     """{(case, metric): [average_return, ...]} of the results files under `directory`."""
     cells = {}
-    for path in files(directory):
-        with open(path) as fh:
-            r = json.load(fh)
+    for r in load(directory, keep):
         cells.setdefault((case_key(r), r["metric"]), []).append(r["average_return"])
     return cells
 
 
-def markdown(directories):
-    columns = [(d, collect(d)) for d in directories]
+def markdown(directories, keep=None):
+    columns = [(d, collect(d, keep)) for d in directories]
     head, rule, rows = ["method"], ["---"], []
     for d, cells in columns:
         for case in sorted({c for c, _ in cells}):
@@ -102,8 +115,9 @@ def markdown(directories):
         row = [name]
         for d, cells in columns:
             for case in sorted({c for c, _ in cells}):
-                xs = cells.get((case, metric))
-                row.append(f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)})" if xs else "")
+                xs, bad = diverged(cells.get((case, metric), []))
+                text = f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)})" if xs else ""
+                row.append(text + (f", {bad} diverged" if bad else ""))
                 row.append(f"{PAPER.get(case, {}).get(metric, float('nan')):.2f}")
         if any(row[1:]):
             rows.append(row)
@@ -135,14 +149,6 @@ def protocol_columns():
             out[t] += [m for m in methods if m not in out[t]]
     return list(out.items())
 
-def load(directory):
-    out = []
-    for path in files(directory):
-        with open(path) as fh:
-            out.append(json.load(fh))
-    return out
-
-
 def run_of(r):
     """The environment change a results file belongs to: its --env-seed (default --seed)."""
     c = r.get("config", {})
@@ -150,12 +156,18 @@ def run_of(r):
 
 
 def per_run(results, method, key=lambda r: r["average_return"]):
-    """[mean of key over the seeds of one run, ...], one number per environment change."""
+    """([mean of key over the seeds of one run, ...], files): one number per environment
+    change, over the files whose key is a number (a diverged run's is None: see count_diverged)."""
     runs = {}
     for r in results:
-        if r["metric"] == method:
+        if r["metric"] == method and key(r) is not None:
             runs.setdefault((run_of(r), r.get("change", 1)), []).append(key(r))
     return [float(np.mean(v)) for _, v in sorted(runs.items())], sum(map(len, runs.values()))
+
+
+def count_diverged(results, method):
+    """How many results files of `method` diverged (a non-finite return: average saved as null)."""
+    return sum(r["metric"] == method and r["average_return"] is None for r in results)
 
 
 def bootstrap_band(curves, level=0.95, n_boot=2000, seed=0):
@@ -199,12 +211,12 @@ def adaptation_metrics(results, methods):
     return out
 
 
-def _cell(xs, n, bold):
+def _cell(xs, n, bold, bad=0):
     if not xs:
-        return "-"
+        return f"diverged ({bad})" if bad else "-"
     mean, se = mean_se(xs)
     text = f"{mean:.2f} +- {se:.2f}" if len(xs) > 1 else f"{mean:.2f}"
-    return (f"**{text}**" if bold else text) + f" ({len(xs)}x{n // len(xs)})"
+    return (f"**{text}**" if bold else text) + f" ({len(xs)}x{n // len(xs)})" + (f", {bad} diverged" if bad else "")
 
 
 def column_dirs(where, tags):
@@ -213,15 +225,17 @@ def column_dirs(where, tags):
     return where if isinstance(where, dict) else {t: os.path.join(where, f"case{t}") for t in tags}
 
 
-def paper_table(n, where):
+def paper_table(n, where, keep=None):
     """Table n in the paper's layout from the protocol's results under `where` (a root or
     {tag: directory}, see column_dirs): per method
     and column our mean +- standard error over environment changes (each the mean of its
     seeds; "(R x S)" = changes x seeds), the best mean per column in bold, the paper's
-    number beside; then the adaptation metrics per column."""
+    number beside; then the adaptation metrics per column.  keep: {tag: keep(results
+    file)} (see load), e.g. the protocol's own jobs only."""
     columns, methods = TABLES[n]
     dirs = column_dirs(where, columns)
-    results = {tag: load(dirs[tag]) if tag in dirs else [] for tag in columns}
+    keep = keep or {}
+    results = {tag: load(dirs[tag], keep.get(tag)) if tag in dirs else [] for tag in columns}
     cells = {tag: {m: per_run(results[tag], m) for m in methods} for tag in columns}
     head = ["method"] + [x for tag in columns for x in (case_name(tag), "paper")]
     lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
@@ -230,7 +244,8 @@ def paper_table(n, where):
         for tag in columns:
             xs, count = cells[tag][m]
             means = {k: np.mean(v[0]) for k, v in cells[tag].items() if v[0]}
-            row += [_cell(xs, count, bool(xs) and means[m] == max(means.values())),
+            row += [_cell(xs, count, bool(xs) and means[m] == max(means.values()),
+                          count_diverged(results[tag], m)),
                     f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}"]
         lines.append("| " + " | ".join(row) + " |")
     for tag in columns:
@@ -245,10 +260,10 @@ def paper_table(n, where):
     return "\n".join(lines)
 
 
-def paper_figure(n, where, path):
+def paper_figure(n, where, path, keep=None):
     """Fig. n: per panel, each method's mean return per generation over the environment
     changes with its 95% bootstrap band, in the method's fixed colour.  Returns the
-    number of panels drawn."""
+    number of panels drawn.  keep: as paper_table's."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -256,7 +271,7 @@ def paper_figure(n, where, path):
     dirs = column_dirs(where, [tag for tag, _ in panels])
     fig, axes = plt.subplots(1, len(panels), figsize=(max(6.5, 5 * len(panels)), 3.8), squeeze=False)
     for ax, (tag, methods) in zip(axes[0], panels):
-        results = load(dirs[tag]) if tag in dirs else []
+        results = load(dirs[tag], (keep or {}).get(tag)) if tag in dirs else []
         for m in methods:
             c = curves_of(results, m)
             if not len(c):
