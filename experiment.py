@@ -160,11 +160,11 @@ def parse_config(argv=None, description=__doc__):
     for name, value in CASE_DEFAULTS[cfg.case].items():
         if getattr(cfg, name) is None:
             setattr(cfg, name, value)
-    validate(cfg)
     if not is_protocol(cfg):     # one population: theta and m/2 pairs, so no more workers
         cfg.workers = min(cfg.workers, cfg.pop // 2 + 1)
     elif cfg.pool == "mp":       # independent jobs: no more processes than cores
         cfg.workers = min(cfg.workers, os.cpu_count() or 1)
+    validate(cfg)
     if cfg.delta_rho_n is None:
         cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
     if cfg.delta_rho_q is None:

@@ -1,7 +1,8 @@
 """Evaluating a population on workers: the machinery under nes.evolve, none of the paper.
 
 `Evaluator.evaluate` runs the episodes of theta and its m/2 antithetic pairs, in this
-process or spread over a persistent multiprocessing Pool (or Ray's drop-in Pool).  Only
+process or spread over a persistent pool of processes (the standard library's, which
+notices a process that dies, or Ray's drop-in Pool).  Only
 integer keys, scalars and theta cross a process boundary; each worker rebuilds its eps
 from the keys (nes.perturbation, Algorithm 1).
 
@@ -10,6 +11,7 @@ layer per step over the share's episodes) instead of one `nes.rollout` after ano
 The numbers are the same bit for bit (tests/test_speed.py checks it), so a reader can
 take `episodes` below (the readable path) as what happens.
 """
+import concurrent.futures
 import multiprocessing
 import os
 import signal
@@ -158,34 +160,59 @@ def init_process():
     watch_parent()
 
 
-def processes(pool):
-    """The processes of a multiprocessing Pool (none for Ray's), to watch while waiting."""
-    return list(getattr(pool, "_pool", []))
+def process_pool(n, start_method=None, initializer=init_process, initargs=()):
+    """n worker processes: the standard library's process pool, which notices a process
+    that dies (a multiprocessing.Pool would wait for its task forever) and then stops
+    the others itself."""
+    pool = concurrent.futures.ProcessPoolExecutor(
+        n, multiprocessing.get_context(start_method), initializer=initializer, initargs=initargs)
+    for f in [pool.submit(os.getpid) for _ in range(n)]:    # start them all now, initialised
+        f.result()
+    pool.procs = list(pool._processes.values())             # to name one that dies
+    return pool
 
 
-def check_alive(procs):
-    """Raise WorkerDied if one of `procs` has ended (a Pool's processes never end on their own)."""
-    for p in procs:
-        if p.exitcode is not None:
-            how = (f"killed by {signal.Signals(-p.exitcode).name}" if p.exitcode < 0
-                   else f"exit code {p.exitcode}")
-            raise WorkerDied(f"worker process {p.pid} died ({how}; the out-of-memory killer "
-                             "sends SIGKILL); the run stops, finished results are saved")
+def died(pool):
+    """WorkerDied naming the process of `pool` that ended (the pool stops the others with
+    SIGTERM itself), e.g. killed by the kernel's out-of-memory killer (SIGKILL)."""
+    procs, end = pool.procs, time.time() + 2
+    while time.time() < end and all(p.exitcode in (None, -signal.SIGTERM) for p in procs):
+        time.sleep(0.05)                        # the pool's own thread may be reaping it
+    dead = [p for p in procs if p.exitcode not in (None, -signal.SIGTERM)] or \
+           [p for p in procs if p.exitcode is not None]
+    who, how = "", ""
+    if dead:
+        code = dead[0].exitcode
+        who = f" {dead[0].pid}"
+        how = f" (killed by {signal.Signals(-code).name})" if code < 0 else f" (exit code {code})"
+    return WorkerDied(f"worker process{who} died{how}; the run stops, finished results are saved")
 
 
-def completed(results, procs, poll=0.2):
-    """Yield each AsyncResult's value as it finishes, checking every `poll` seconds that no
-    process of the pool died (a multiprocessing Pool would wait for its task forever)."""
-    results = list(results)
-    while results:
-        done = [r for r in results if r.ready()]
-        if not done:
-            check_alive(procs)
-            results[0].wait(poll)
-            continue
-        for r in done:
-            results.remove(r)
-            yield r.get()
+def results(pool, futures, ordered=True):
+    """The results of `futures` (in order, or as they complete), a dead worker raised as
+    WorkerDied."""
+    try:
+        for f in (futures if ordered else concurrent.futures.as_completed(futures)):
+            yield f.result()
+    except concurrent.futures.process.BrokenProcessPool:
+        raise died(pool) from None
+
+
+def submit(pool, fn, *args):
+    """pool.submit(fn, *args), a pool already broken by a dead worker raised as WorkerDied."""
+    try:
+        return pool.submit(fn, *args)
+    except concurrent.futures.process.BrokenProcessPool:
+        raise died(pool) from None
+
+
+def stop(pool):
+    """Stop a process pool now: cancel what has not started, end what runs."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in pool.procs:
+        p.terminate()
+    for p in pool.procs:
+        p.join(5)
 
 
 _make_env, _envs = None, []     # a worker's environment builder and the environments it built
@@ -264,9 +291,8 @@ class Evaluator:
             if pool == "ray":
                 self.pool = ray_pool(workers - 1, _init_worker, (make_env,))
             else:
-                ctx = multiprocessing.get_context(start_method)
-                self.pool = ctx.Pool(workers - 1, initializer=_init_worker, initargs=(make_env,))
-        self.procs = processes(self.pool)       # watched while waiting: see completed
+                self.pool = process_pool(workers - 1, start_method, _init_worker, (make_env,))
+        self.ray = pool == "ray"
 
     def map(self, fn, shared, items):
         """[fn(env, shared, item) for item in items], item i on worker i mod N (worker 0 is
@@ -274,11 +300,16 @@ class Evaluator:
         name); shared: sent once per worker, not once per item."""
         n = min(self.workers, len(items)) if self.pool else 1
         chunks = [(fn, shared, items[c::n], self.lockstep) for c in range(n)]
-        pending = self.pool.map_async(_run_chunk, chunks[1:], chunksize=1) if n > 1 else None
+        if n == 1:
+            pending = []
+        elif self.ray:
+            pending = self.pool.map_async(_run_chunk, chunks[1:], chunksize=1)
+        else:
+            pending = [submit(self.pool, _run_chunk, chunk) for chunk in chunks[1:]]
         start = time.perf_counter()
         mine = run_share(fn, shared, chunks[0][2], self.envs, self.make_env, self.lockstep)
-        parts = [(time.perf_counter() - start, mine)] + (next(completed([pending], self.procs))
-                                                          if pending else [])
+        theirs = pending.get() if self.ray else list(results(self.pool, pending))
+        parts = [(time.perf_counter() - start, mine)] + theirs
         self.busy_seconds.append(max(seconds for seconds, _ in parts))
         out = [None] * len(items)
         for c, (_, part) in enumerate(parts):
@@ -303,8 +334,11 @@ class Evaluator:
 
     def close(self):
         if self.pool is not None:
-            self.pool.terminate()
-            self.pool.join()
+            if self.ray:
+                self.pool.terminate()
+                self.pool.join()
+            else:
+                stop(self.pool)
             self.pool = None
             sys.setswitchinterval(self._switch)
 

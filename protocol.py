@@ -9,7 +9,6 @@ Every (case, method, run, seed) is one `run.py` job with its own files under
 OUT/protocol/case{C}/ (OUT/quick/ with --quick); a job whose files exist is skipped, so
 an interrupted protocol resumes where it stopped.  Reporting is tables.py's.
 """
-import multiprocessing
 import os
 import time
 
@@ -20,7 +19,7 @@ import tables
 from experiment import (PASS_ON, methods_of, missing, parse_config, protocol_root, run,
                         saved_settings, settings, tag)
 from names import BASELINES, METHOD_NAMES, METRICS
-from pool import completed, init_process, processes, ray_pool
+from pool import process_pool, ray_pool, results, stop, submit
 
 SEEDS = ("seed", "env_seed", "universal_seed")      # differ from job to job of one column
 
@@ -50,7 +49,7 @@ def protocol_jobs(cfg, columns, root):
                 "--on-stale", "recompute", "--cache", cfg.cache or os.path.join(root, "cache"),
                 *(["--discrepancy"] if column != case else []),
                 "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
-                *(["--compare", "none"] if len(metrics) == 1 and not bases else []),
+                *(["--compare", "none"] if metrics in (["n"], ["qu"], ["mix"]) and not bases else []),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
                 *flags(settings)]
         jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s),
@@ -88,27 +87,32 @@ def run_protocol(cfg, columns, root, log):
     if parallel and cfg.pool == "ray":
         workers = ray_pool(min(cfg.workers, len(todo)))
     elif parallel:
-        workers = multiprocessing.get_context(cfg.start_method).Pool(
-            min(cfg.workers, len(todo)), initializer=init_process)
+        workers = process_pool(min(cfg.workers, len(todo)), cfg.start_method)
     else:
         workers = None
+
+    def finished(batch):
+        if workers is None:
+            return map(_protocol_job, batch)
+        if cfg.pool == "ray":
+            return workers.imap_unordered(_protocol_job, batch)
+        return results(workers, [submit(workers, _protocol_job, a) for a in batch], ordered=False)
     # run 0's jobs first, to the end: they pre-train the universal policies later runs load
     first = [a for a in todo if value(a, "--env-seed") == "0"]
     batches = [first, [a for a in todo if a not in first]]
     try:
         i = 0
         for batch in batches:
-            for args, table, seconds in (
-                    completed([workers.apply_async(_protocol_job, (a,)) for a in batch], processes(workers))
-                    if workers else map(_protocol_job, batch)):
+            for args, table, seconds in finished(batch):
                 i += 1
                 cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
                 log(f"[{i}/{len(todo)}] {os.path.basename(value(args, '--out'))} env-seed "
                     f"{value(args, '--env-seed')} seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
     finally:
-        if workers is not None:
+        if cfg.pool == "ray" and workers is not None:
             workers.terminate()
-            workers.join()
+        elif workers is not None:
+            stop(workers)
     return jobs
 
 
@@ -158,7 +162,7 @@ def runtime(cfg, root, log):
     given.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
     for w in range(1, (os.cpu_count() or 1) + 1):
         for metric in ("ca", "n", "qu", "mix"):
-            args = ["--case", "1", "--metric", metric, "--compare", "none", "--workers", str(w),
+            args = ["--case", "1", "--metric", metric, *(["--compare", "none"] if metric != "ca" else []), "--workers", str(w),
                     "--resume", "--on-stale", "recompute", "--quiet",
                     "--out", os.path.join(root, f"workers{w}"),
                     "--cache", cfg.cache or os.path.join(root, "cache"), *flags(given)]

@@ -182,10 +182,11 @@ def bootstrap_band(curves, level=0.95, n_boot=2000, seed=0):
 
 
 def curves_of(results, method):
-    """(n, G) returns per generation, one row per run (its seeds averaged); None -> nan."""
+    """(n, G) returns per generation, one row per run (its seeds averaged), diverged
+    files (see count_diverged) left out."""
     rows = {}
     for r in results:
-        if r["metric"] == method:
+        if r["metric"] == method and r["average_return"] is not None:
             y = np.array([np.nan if x is None else x for x in r["returns"]], dtype=float)
             rows.setdefault((run_of(r), r.get("change", 1)), []).append(y)
     return np.array([np.mean(v, axis=0) for _, v in sorted(rows.items())])
