@@ -26,9 +26,21 @@ def cli(*args, timeout=120):
                           text=True, timeout=timeout)
 
 
-def start(*args):
-    return subprocess.Popen([sys.executable, "run.py", *args], cwd=ROOT, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+@pytest.fixture
+def start():
+    """Start run.py with these arguments; whatever happens, kill it and its children at the end."""
+    started = []
+
+    def start(*args):
+        started.append(subprocess.Popen([sys.executable, "run.py", *args], cwd=ROOT, text=True,
+                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE))
+        return started[-1]
+    yield start
+    for p in started:
+        for child in children(p.pid):
+            os.kill(child, signal.SIGKILL)
+        p.kill()
+        p.communicate()
 
 
 def children(pid):
@@ -71,7 +83,7 @@ def started_pool(p, n):
 
 # ---------------------------------------------------------------- processes
 @pytest.mark.parametrize("protocol", [False, True])
-def test_a_killed_worker_ends_the_run_with_a_message(tmp_path, protocol):
+def test_a_killed_worker_ends_the_run_with_a_message(tmp_path, protocol, start):
     args = (["--runs", "3", "--case", "1", "--metric", "ca"] if protocol
             else ["--case", "1", "--metric", "ca"])
     p = start(*args, *LONG, "--workers", "2", "--out", str(tmp_path))
@@ -86,7 +98,7 @@ def test_a_killed_worker_ends_the_run_with_a_message(tmp_path, protocol):
 
 
 @pytest.mark.parametrize("protocol", [False, True])
-def test_sigterm_stops_cleanly_and_leaves_no_process(tmp_path, protocol):
+def test_sigterm_stops_cleanly_and_leaves_no_process(tmp_path, protocol, start):
     args = (["--runs", "3", "--case", "1", "--metric", "ca"] if protocol
             else ["--case", "1", "--metric", "ca"])
     p = start(*args, *LONG, "--workers", "2", "--out", str(tmp_path))
@@ -97,7 +109,7 @@ def test_sigterm_stops_cleanly_and_leaves_no_process(tmp_path, protocol):
     assert wait_for(lambda: not any(alive(w) for w in workers), 5)
 
 
-def test_workers_do_not_outlive_a_killed_parent(tmp_path):
+def test_workers_do_not_outlive_a_killed_parent(tmp_path, start):
     p = start("--runs", "3", "--case", "1", "--metric", "ca", *LONG, "--workers", "2",
               "--out", str(tmp_path))
     workers = started_pool(p, 2)
