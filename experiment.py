@@ -495,13 +495,16 @@ def run(cfg, log=print):
 
 
 def on_disk(cfg, methods):
-    """{method: [returns of change 1, 2, ...]} of this configuration's results files, for
-    the methods whose every change up to --changes is on disk and readable."""
+    """{method: [returns of change 1, 2, ...]} of this configuration's results files on
+    disk made with these settings: for each method its changes from the first up to the
+    first one missing."""
     curves = {}
     for m in methods:
-        results = [store.read_result(result_path(cfg, m, k)) for k in range(1, cfg.changes + 1)]
-        if all(results):
-            curves[m] = [np.array([np.nan if x is None else x for x in r["returns"]]) for r in results]
+        for k in range(1, cfg.changes + 1):
+            r = store.read_result(result_path(cfg, m, k))
+            if r is None or store.differences(saved_settings(r), settings(cfg, m)):
+                break
+            curves.setdefault(m, []).append(np.array([np.nan if x is None else x for x in r["returns"]]))
     return curves
 
 

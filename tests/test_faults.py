@@ -243,3 +243,16 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
                        f"--out {tmp_path} | head -1", shell=True, cwd=ROOT, capture_output=True, text=True,
                        timeout=60)
     assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+
+
+def test_ctrl_c_keeps_the_finished_changes_and_draws_their_curve(tmp_path, start):
+    p = start("--case", "1", "--metric", "ca", "--changes", "3", "--generations", "4000",
+              "--pretrain-generations", "3", "--horizon", "20", "--workers", "1", "--out", str(tmp_path),
+              "--log-every", "1000000")
+    first = tmp_path / "case1_ca_change1_seed0.json"
+    assert wait_for(first.exists, 100)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 130 and "interrupted: finished results are saved" in err
+    assert (tmp_path / "case1_ca_seed0.png").stat().st_size > 1000
+    assert not (tmp_path / "case1_ca_change3_seed0.json").exists()
