@@ -511,7 +511,8 @@ def on_disk(cfg, methods):
 def methods_of(cfg):
     """(IW-IES metrics, baselines) that --metric, --compare and --baseline ask for."""
     metrics = {"all": weights.METRICS, "none": ()}.get(cfg.metric, (cfg.metric,))
-    if cfg.compare != "none" and cfg.metric in ("n", "qu", "mix") and cfg.baseline is None:
+    if (cfg.compare != "none" and cfg.metric in ("n", "qu", "mix") and cfg.baseline is None
+            and not is_protocol(cfg)):
         metrics = (cfg.compare, cfg.metric)
     return metrics, {"all": baselines.BASELINES, None: ()}.get(cfg.baseline, (cfg.baseline,))
 

@@ -308,7 +308,7 @@ class Evaluator:
             pending = [submit(self.pool, _run_chunk, chunk) for chunk in chunks[1:]]
         start = time.perf_counter()
         mine = run_share(fn, shared, chunks[0][2], self.envs, self.make_env, self.lockstep)
-        theirs = pending.get() if self.ray else list(results(self.pool, pending))
+        theirs = pending.get() if self.ray and n > 1 else list(results(self.pool, pending))
         parts = [(time.perf_counter() - start, mine)] + theirs
         self.busy_seconds.append(max(seconds for seconds, _ in parts))
         out = [None] * len(items)
