@@ -275,7 +275,7 @@ def meta_train(evaluator, theta, tasks, generations, lr, sigma, pop, seed_key, p
 class Robust:
     """Domain randomisation: the MLP pre-trained over the distribution, then fine-tuned.
 
-    cfg: experiment.Config (case, pop, sigma, generations, lr, pretrain_lr).  Pre-training runs
+    cfg: config.Config (case, pop, sigma, generations, lr, pretrain_lr).  Pre-training runs
     cfg.generations generations at cfg.pretrain_lr, as the authors' scripts (as many as
     the fine-tuning); transfer runs cfg.generations at cfg.lr."""
     name = "robust"

@@ -410,11 +410,11 @@ def method_cpu_seconds(method, P, G, gen, episode, hist_episode, changes=10, pop
 
 
 def protocol(generations, seeds=3, cluster=64):
-    """CPU-hours of Tables II-VII at the paper's generation counts (experiment.CASE_DEFAULTS),
+    """CPU-hours of Tables II-VII at the paper's generation counts (config.CASE_DEFAULTS),
     from per-generation and per-episode CPU costs measured here, and wall-clock on this
     machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
     import baselines
-    import experiment
+    import config
     print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
           " all at full length (H steps an episode)")
     cost = {}
@@ -429,7 +429,7 @@ def protocol(generations, seeds=3, cluster=64):
     total, longest, rows = 0.0, 0.0, []
     for tag, methods in PROTOCOL:
         case = tag.replace("-disc", "")
-        d = experiment.CASE_DEFAULTS[case]
+        d = config.CASE_DEFAULTS[case]
         P, G = d["pretrain_generations"], d["generations"]
         secs = {m: method_cpu_seconds(m, P, G, *cost[case]) for m in methods}
         shared = (len([m for m in methods if m in tables.IWIES]) - 1) * P * cost[case][0]

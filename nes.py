@@ -230,7 +230,7 @@ def random_theta(env, seed_key):
 def pretrain(evaluator, task, hp, seed, progress=None):
     """Algorithm 2, t = 1: theta*_1 by plain NES (eq. (8)) in M_1 from a random theta.
 
-    hp: pop, sigma, pretrain_generations, pretrain_lr, fitness (e.g. an experiment.Config).
+    hp: pop, sigma, pretrain_generations, pretrain_lr, fitness (e.g. an config.Config).
     Returns theta*_1, b(pi_theta*_1) and the returns per generation."""
     theta = random_theta(evaluator.env, (seed, 3))
     theta, returns, b = evolve(evaluator, theta, task, hp.pretrain_generations, hp.pretrain_lr,
@@ -243,7 +243,7 @@ def iwies(evaluator, tasks, metric, hp, seed, start=None, progress=None, monitor
     """Algorithm 2 (IW-IES): learn in M_1, then adapt to each change M_2, M_3, ... in turn.
 
     tasks: [task of M_1, ..., task of M_{K+1}]; metric: fs, ca, n, qu or mix; hp: the
-    settings (e.g. an experiment.Config); seed: the ES seed; start: (theta*_1, b*_1) if
+    settings (e.g. an config.Config); seed: the ES seed; start: (theta*_1, b*_1) if
     pre-training is done (experiment.py caches it); progress(k) -> a per-generation
     callback for pre-training (k = 0) or change k, or None.  Yields (k, theta*_{k+1},
     returns per generation, b(pi_theta*_{k+1})) after change k, for the caller to save."""

@@ -22,6 +22,7 @@ import sys
 
 import numpy as np
 
+import config
 import experiment
 import nes
 import pool
@@ -317,7 +318,7 @@ def main(argv=None):
     if "-h" in rest or "--help" in rest:
         parser.print_help()
         print("\nrun.py's flags:")
-    cfg = experiment.parse_config(rest)
+    cfg = config.parse_config(rest)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     saved = make_pictures(cfg, args.metrics, args.save, args.snapshots,
                           args.population_generations, log)

@@ -16,8 +16,8 @@ import numpy as np
 
 import store
 import tables
-from experiment import (PASS_ON, methods_of, missing, parse_config, protocol_root, run,
-                        saved_settings, settings, tag)
+from config import PASS_ON, parse_config, protocol_root
+from experiment import methods_of, missing, run, saved_settings, settings, tag
 from names import BASELINES, METHOD_NAMES, METRICS
 from pool import process_pool, ray_pool, results, stop, submit
 

@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+import config
 import experiment
 import protocol
 from names import METHOD_NAMES, PAPER, case_name
@@ -53,11 +54,11 @@ def terminate(signum, frame):
 
 
 def main(argv=None):
-    cfg = experiment.parse_config(argv, __doc__)
+    cfg = config.parse_config(argv, __doc__)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     signal.signal(signal.SIGTERM, terminate)
     try:
-        if experiment.is_protocol(cfg):
+        if config.is_protocol(cfg):
             protocol.main(cfg, log)
             return 0
         table, saved = experiment.run(cfg, log)

@@ -16,7 +16,7 @@ import tempfile
 
 import numpy as np
 
-import experiment
+import config
 import pictures
 import weights
 from names import METRIC_NAMES
@@ -89,7 +89,7 @@ def main(argv=None):
     args, rest = parser.parse_known_args(argv)
     fn, n, case = LABS[args.lab]
     ans = importlib.import_module("exercises.reference" if args.reference else f"exercises.ex{n}")
-    cfg = experiment.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
+    cfg = config.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
     fn(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
     return 0
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import envs_nav
+import config
 import experiment
 import store
 import tables
@@ -173,7 +174,7 @@ def test_curves_are_drawn_from_every_result_on_disk(tmp_path):
     out = str(tmp_path)
     assert cli("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1").returncode == 0
     os.remove(os.path.join(out, "case1_fs_change1_seed0.json"))
-    cfg = experiment.parse_config(["--case", "1", "--metric", "all", *TINY, "--out", out, "--resume"])
+    cfg = config.parse_config(["--case", "1", "--metric", "all", *TINY, "--out", out, "--resume"])
     table, saved = experiment.run(cfg, log=lambda m: None)
     assert list(table) == ["fs", "ca", "n", "qu", "mix"]                  # FS recomputed, all drawn
     assert matplotlib.image.imread(saved[-1]).shape[0] > 100
@@ -191,7 +192,7 @@ def _diverging(horizon):
 
 def test_a_diverged_return_is_strict_json_and_counted_in_tables(tmp_path, monkeypatch):
     monkeypatch.setattr(experiment, "env_factory", lambda case, horizon: _diverging(horizon))
-    cfg = experiment.parse_config(["--case", "1", "--metric", "ca", *TINY, "--out", str(tmp_path),
+    cfg = config.parse_config(["--case", "1", "--metric", "ca", *TINY, "--out", str(tmp_path),
                                    "--workers", "1"])
     with pytest.warns(RuntimeWarning, match="non-finite"):
         experiment.run(cfg, log=lambda m: None)
@@ -234,7 +235,7 @@ def test_pool_ray_without_ray_says_how_to_install(tmp_path):
 
 
 def test_protocol_workers_are_capped_at_the_cores():
-    cfg = experiment.parse_config(["--table", "4", "--quick", "--workers", "500"])
+    cfg = config.parse_config(["--table", "4", "--quick", "--workers", "500"])
     assert cfg.workers == (os.cpu_count() or 1)
 
 

@@ -11,6 +11,7 @@ import pytest
 import envs_nav
 import nes
 import pool
+import config
 import experiment
 import pictures
 
@@ -47,7 +48,7 @@ def test_cosine_on_hand_made_vectors():
 
 
 def test_inverse_temperatures_follow_the_schedule():
-    sched = experiment.parse_config(["--case", "1"])   # 1/rho_N 10 -> 0 over 200/3, 1/rho_Qu 0.5 -> 0 over 200
+    sched = config.parse_config(["--case", "1"])   # 1/rho_N 10 -> 0 over 200/3, 1/rho_Qu 0.5 -> 0 over 200
     it = pictures.inverse_temperatures
     assert it("ca", sched, 0) == {}
     assert it("n", sched, 0) == {"inv_rho_n": pytest.approx(10.0)}
@@ -56,7 +57,7 @@ def test_inverse_temperatures_follow_the_schedule():
     assert mix["inv_rho_n"] == pytest.approx(10 * (1 - 20 / (200 / 3)))
     assert mix["inv_rho_q"] == pytest.approx(0.5 * (1 - 20 / 200))
     assert it("n", sched, 70) == {"inv_rho_n": 0.0}          # past the window: rho = inf
-    literal = experiment.parse_config(["--case", "1", "--mixing", "literal"])
+    literal = config.parse_config(["--case", "1", "--mixing", "literal"])
     assert set(it("mix", literal, 0)) == {"inv_rho_q"}       # eq. (18) has one temperature
 
 
@@ -72,7 +73,7 @@ def test_telemetry_row_from_a_hand_made_generation():
 # ---------------------------------------------------------------- the runs
 @pytest.fixture(scope="module")
 def case1(tmp_path_factory):
-    cfg = experiment.parse_config(["--case", "1", *TINY, "--out", str(tmp_path_factory.mktemp("c1"))])
+    cfg = config.parse_config(["--case", "1", *TINY, "--out", str(tmp_path_factory.mktemp("c1"))])
     return cfg, pictures.observe(cfg, ["ca", "n", "qu", "mix"], snapshots={0, 2})
 
 
@@ -80,7 +81,7 @@ def test_experiment_is_the_run_of_run_py(case1, tmp_path):
     """The pictures show run.py's run: same tasks, same theta*, same adaptation returns."""
     cfg, res = case1
     out = tmp_path / "run"
-    run_cfg = experiment.parse_config(["--case", "1", *TINY, "--metric", "all", "--out", str(out),
+    run_cfg = config.parse_config(["--case", "1", *TINY, "--metric", "all", "--out", str(out),
                                        "--cache", cfg.cache or os.path.join(cfg.out, "cache")])
     experiment.run(run_cfg, log=lambda m: None)
     for metric in ("ca", "mix"):
@@ -169,7 +170,7 @@ def test_cli_saves_every_navigation_picture(tmp_path):
 
 
 def test_robot_pictures(tmp_path):
-    cfg = experiment.parse_config(["--case", "hopper", *TINY, "--horizon", "10", "--out", str(tmp_path)])
+    cfg = config.parse_config(["--case", "hopper", *TINY, "--horizon", "10", "--out", str(tmp_path)])
     saved = pictures.make_pictures(cfg, ["qu"], str(tmp_path / "pics"))
     assert [os.path.basename(s) for s in saved] == [
         "hopper_xpos_qu_seed0.png", "hopper_population_gen0_qu_seed0.png",

@@ -1,0 +1,282 @@
+"""The settings of a run: every hyperparameter once (`Config`), the authors' defaults per
+case, the command line built from them, and the checks that stop bad input before any
+work (one line, exit 2).
+"""
+import argparse
+import dataclasses
+import importlib.util
+import math
+import os
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from typing import Optional
+
+import nes
+import weights
+from names import BASELINES, METHOD_NAMES, METRICS, ROBOTS
+
+# The authors' per-case settings (docs/paper-notes.md).  rho = 1 / tau of their scripts; decay_* is
+# the fraction of the adaptation generations over which 1/rho falls to 0.
+CASE_DEFAULTS = {
+    "1": dict(pretrain_generations=200, pretrain_lr=1e-2, generations=200, lr=1e-3,
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+    "2": dict(pretrain_generations=500, pretrain_lr=5e-3, generations=1000, lr=5e-3,
+              rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0),
+    "3": dict(pretrain_generations=500, pretrain_lr=1e-3, generations=500, lr=1e-3,
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+    "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                    rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0),
+    "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                   rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0),
+    "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                        rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0),
+}
+
+
+def per_case(help):
+    return field(default=None, metadata={"help": help + " (default: per case, docs/paper-notes.md)"})
+
+
+def arg(default, help, **kw):
+    return field(default=default, metadata={"help": help, **kw})
+
+
+@dataclass
+class Config:
+    """Every hyperparameter, declared once; the CLI and the saved configuration come from it."""
+    case: str = arg("1", "navigation: 1 = goal moves, 2 = obstacle moves, 3 = puddles and "
+                    "goal move; locomotion at a goal velocity: swimmer, hopper, halfcheetah",
+                    choices=list(CASE_DEFAULTS))
+    metric: Optional[str] = arg(None, "fs, ca, n, qu, mix, all five on one theta*, or none "
+                                "(default: qu, or none when --baseline is given)",
+                                choices=[*METRICS, "all", "none"])
+    compare: str = arg("ca", "with one --metric n, qu or mix and no --baseline, also run this "
+                       "method on the same theta* and changes, for comparison (none: do not)",
+                       choices=["ca", "fs", "none"])
+    baseline: Optional[str] = arg(None, "also (or, without --metric, only) run a baseline of "
+                                  "Tables II, III, VI, VII: robust, so-cma, hist, es-maml, or all",
+                                  choices=[*BASELINES, "all"])
+    universal_seed: Optional[int] = arg(None, "seed of the baselines' universal policy (default: "
+                                        "--seed; the protocol gives seed s's to all its runs)")
+    discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
+                            "baselines' training goals in the first quadrant, new goals in the third")
+    seed: int = arg(0, "seed of the ES noise and of the initial theta")
+    env_seed: Optional[int] = arg(None, "seed of the environment sequence (default: --seed)")
+    changes: int = arg(1, "K environment changes M_1 -> ... -> M_{K+1}")
+    pop: int = arg(16, "population m (even: m/2 antithetic pairs)")
+    sigma: float = arg(0.05, "noise standard deviation sigma")
+    horizon: int = arg(100, "episode length H")
+    generations: Optional[int] = per_case("adaptation generations")
+    lr: Optional[float] = per_case("adaptation learning rate alpha")
+    pretrain_generations: Optional[int] = per_case("pre-training generations in M_1")
+    pretrain_lr: Optional[float] = per_case("pre-training learning rate")
+    fitness: str = arg("utility", "f in eq. (13): utility (rank utility, authors' code) or "
+                       "return (raw returns, as printed)", choices=["utility", "return"])
+    schedule: str = arg("authors", "temperature schedule: authors (1/rho falls linearly to 0)"
+                        " or paper (rho += delta_rho)", choices=["authors", "paper"])
+    mixing: str = arg("product", "IW-IES-Mix rule: product (authors: softmax(N/rho_n + Qu/rho_q))"
+                      " or literal (eq. (18): softmax(N*Qu/rho_q))", choices=["product", "literal"])
+    distance: str = arg("mean", "behaviour distance for novelty: mean (eq. (20) / (22), mean "
+                        "distance per step) or l2 (eq. (14), L2 norm of the whole behaviour)",
+                        choices=weights.DISTANCES)
+    rho_n: Optional[float] = per_case("initial novelty temperature rho_N")
+    rho_q: Optional[float] = per_case("initial quality temperature rho_Qu")
+    decay_n: Optional[float] = per_case("authors' schedule: fraction of generations over which 1/rho_N falls to 0")
+    decay_q: Optional[float] = per_case("authors' schedule: same for 1/rho_Qu")
+    delta_rho_n: Optional[float] = arg(None, "paper's rule: increment of rho_N per generation "
+                                       "(default: rho_N reaches 10 rho_N0 after the decay_n window)")
+    delta_rho_q: Optional[float] = arg(None, "paper's rule: same for rho_Qu (default: rho_Qu reaches 10 rho_Qu0 after the decay_q window)")
+    workers: int = arg(os.cpu_count() or 1, "worker processes (1 = in-process, no pool)")
+    start_method: Optional[str] = arg(None, "multiprocessing start method (default: platform's)",
+                                      choices=["fork", "spawn", "forkserver"])
+    pool: str = arg("mp", "worker pool: mp (multiprocessing) or ray (Ray's Pool on a local Ray "
+                    "or the cluster in RAY_ADDRESS; pip install -r requirements-ray.txt)",
+                    choices=["mp", "ray"])
+    out: str = arg("runs", "directory for the results files and plots")
+    cache: Optional[str] = arg(None, "directory of cached pre-trained theta* (default: OUT/cache)")
+    runs: Optional[int] = arg(None, "the paper's protocol: R environment changes (paper: 10); "
+                              "run r uses --env-seed r")
+    seeds: Optional[int] = arg(None, "the protocol: S seeds of the ES noise per run (paper: 3); "
+                               "run r, seed s uses --seed r + 1000 s, so seed 0 of run r is `--seed r`")
+    table: Optional[int] = arg(None, "run what is missing for the paper's Table N and print it "
+                               "beside the paper's numbers (results in OUT/protocol)", choices=[2, 3, 4, 5, 6, 7])
+    figure: Optional[int] = arg(None, "run what is missing for the paper's Fig. N and save it",
+                                choices=[3, 4, 5, 7, 9, 10])
+    quick: bool = arg(False, "a smoke run of the protocol: 2 runs x 1 seed, 6 generations, "
+                      "m = 4 (results in OUT/quick)")
+    resume: bool = arg(False, "skip every method whose results files all exist, are readable and "
+                       "were made with these settings (the protocol always does)")
+    on_stale: str = arg("stop", "with --resume, a results file made with other settings: stop "
+                        "(exit 2, naming what differs) or recompute (set it aside as *.stale)",
+                        choices=["stop", "recompute"])
+    log_every: Optional[int] = arg(None, "print progress every N generations (default: 10 lines a run)")
+    quiet: bool = arg(False, "print only the summary")
+
+
+# ---------------------------------------------------------------- configuration
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):            # one line and exit status 2, before any work
+        fail(message)
+
+
+def fail(message):
+    print(f"run.py: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def parse_config(argv=None, description=__doc__):
+    parser = _Parser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for f in dataclasses.fields(Config):
+        flag = "--" + f.name.replace("_", "-")
+        kind = f.type.__args__[0] if hasattr(f.type, "__args__") else f.type
+        help = f.metadata["help"]
+        if "default" not in help:
+            help += f" (default: {'off' if kind is bool else 'none' if f.default is None else f.default})"
+        if kind is bool:
+            parser.add_argument(flag, action="store_true", help=help)
+        else:
+            parser.add_argument(flag, type=kind, default=f.default, help=help,
+                                choices=f.metadata.get("choices"))
+    unset = object()            # argparse leaves a flag that is not given as it finds it
+    args = vars(parser.parse_args(argv, argparse.Namespace(**{
+        f.name: unset for f in dataclasses.fields(Config)})))
+    given = {name for name, v in args.items() if v is not unset}
+    cfg = Config(**{name: v for name, v in args.items() if v is not unset})
+    cfg.given = given
+    if cfg.metric is None:
+        cfg.metric = "qu" if cfg.baseline is None else "none"
+    for name, value in CASE_DEFAULTS[cfg.case].items():
+        if getattr(cfg, name) is None:
+            setattr(cfg, name, value)
+    if not is_protocol(cfg):     # one population: theta and m/2 pairs, so no more workers
+        cfg.workers = min(cfg.workers, cfg.pop // 2 + 1)
+    elif cfg.pool == "mp":       # independent jobs: no more processes than cores
+        cfg.workers = min(cfg.workers, os.cpu_count() or 1)
+    validate(cfg)
+    if cfg.delta_rho_n is None:
+        cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
+    if cfg.delta_rho_q is None:
+        cfg.delta_rho_q = 9 * cfg.rho_q / (cfg.decay_q * cfg.generations)
+    return cfg
+
+
+def is_protocol(cfg):
+    return bool(cfg.table or cfg.figure or cfg.runs or cfg.seeds)
+
+
+# The protocol passes these on to every job; its own are PROTOCOL_OWN, and --runs/--seeds
+# without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.
+PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
+           "fitness", "schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
+           "delta_rho_n", "delta_rho_q", "start_method")
+PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
+ONE_CASE = ("case", "metric", "baseline", "discrepancy")
+SEED_LIMIT = 2 ** 63        # seeds are hashed as 64-bit ints (nes.hash_key): larger ones would wrap
+
+
+def flag(name):
+    return "--" + name.replace("_", "-")
+
+
+def check_mode(cfg):
+    """Every flag given must apply to the mode chosen (one run, or the protocol)."""
+    if is_protocol(cfg):
+        if cfg.table and cfg.figure:
+            fail("--table and --figure: give one (each runs its own protocol)")
+        if cfg.table == 5 and (cfg.runs or cfg.seeds):
+            fail("--table 5 times one Case I run per method and worker count: no --runs/--seeds")
+        allowed = PASS_ON + PROTOCOL_OWN + (() if cfg.table or cfg.figure else ONE_CASE)
+        mode = f"--table {cfg.table}" if cfg.table else f"--figure {cfg.figure}" if cfg.figure else "--runs/--seeds"
+    else:
+        allowed = tuple(f.name for f in dataclasses.fields(Config) if f.name != "quick")
+        mode = "a single run (no --table, --figure, --runs or --seeds)"
+        needs = {"universal_seed": (cfg.baseline is not None, "--baseline"),
+                 "compare": (cfg.metric in ("n", "qu", "mix") and cfg.baseline is None,
+                             "one --metric n, qu or mix and no --baseline"),
+                 "on_stale": (cfg.resume, "--resume")}
+        for name, (ok, what) in needs.items():
+            if name in cfg.given and not ok:
+                fail(f"{flag(name)} applies only with {what}")
+    for name in ("delta_rho_n", "delta_rho_q"):
+        if name in cfg.given and cfg.schedule != "paper":
+            fail(f"{flag(name)} applies only with --schedule paper")
+    extra = sorted(cfg.given - set(allowed), key=[f.name for f in dataclasses.fields(Config)].index)
+    if extra:
+        fail(f"{', '.join(map(flag, extra))} does not apply to {mode}"
+             + (" (it sets the case and methods itself)" if set(extra) & set(ONE_CASE) else ""))
+
+
+def validate(cfg):
+    def positive(name, integer=False):
+        v = getattr(cfg, name)
+        if not (math.isfinite(v) and v > 0):
+            fail(f"--{name.replace('_', '-')} must be a positive {'integer' if integer else 'number'}, got {v}")
+    for name in ("pop", "horizon", "generations", "pretrain_generations", "changes", "workers"):
+        positive(name, integer=True)
+    for name in ("sigma", "lr", "pretrain_lr", "rho_n", "rho_q"):
+        positive(name)
+    for name in ("seed", "env_seed", "universal_seed"):
+        v = getattr(cfg, name)
+        if v is not None and not 0 <= v < SEED_LIMIT:
+            fail(f"{flag(name)} must be in 0 .. 2**63 - 1, got {v}")
+    if cfg.pop % 2:
+        fail(f"--pop must be even (antithetic pairs), got {cfg.pop}")
+    for name in ("decay_n", "decay_q"):
+        if not 0 < getattr(cfg, name) <= 1:
+            fail(f"--{name.replace('_', '-')} must be in (0, 1], got {getattr(cfg, name)}")
+    for name in ("delta_rho_n", "delta_rho_q"):
+        v = getattr(cfg, name)
+        if v is not None and not (math.isfinite(v) and v >= 0):
+            fail(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+    if cfg.discrepancy and cfg.case != "1":
+        fail(f"--discrepancy is the Case I study of Table III, not case {cfg.case}")
+    if cfg.metric == "none" and cfg.baseline is None:
+        fail("--metric none runs nothing without --baseline")
+    for name in ("runs", "seeds"):
+        if getattr(cfg, name) is not None and not 0 < getattr(cfg, name) < 1000:
+            fail(f"--{name} must be in 1..999, got {getattr(cfg, name)}")
+    if cfg.log_every is not None and cfg.log_every < 1:
+        fail(f"--log-every must be a positive integer, got {cfg.log_every}")
+    check_mode(cfg)
+    if cfg.pool == "ray" and importlib.util.find_spec("ray") is None:
+        fail("--pool ray needs Ray: pip install -r requirements-ray.txt")
+    check_memory(cfg)
+    root = protocol_root(cfg) if is_protocol(cfg) else cfg.out
+    writable("--out", root)
+    writable("--cache", cfg.cache or os.path.join(root, "cache"))
+
+
+def protocol_root(cfg):
+    """Where the protocol keeps its results: OUT/protocol, or OUT/quick for --quick."""
+    return os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
+
+
+def writable(name, path):
+    """Create `path` if needed and check that a file can be written in it (exit 2 if not)."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        fail(f"{name} {path}: cannot write there ({exc.strerror or exc})")
+
+
+def memory_estimate(cfg):
+    """Bytes one run holds at its peak, roughly: the noise table in each process, one
+    generation's perturbations, parameters and behaviours, and the tasks and curves of
+    every change (as floats in arrays and, read back, in lists)."""
+    obs, act = (2, 2) if cfg.case not in ROBOTS else (20, 6)       # HalfCheetah's, the largest
+    d = nes.num_params(obs + 2, act)                                # + SO-CMA's feature
+    generation = cfg.pop * (d * 20 + cfg.horizon * 2 * 8 * 3)
+    changes = (cfg.changes + 1) * 200 + cfg.changes * cfg.generations * 100 * len(METHOD_NAMES)
+    return nes.NOISE_SIZE * 4 * cfg.workers + generation + changes
+
+
+def check_memory(cfg):
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    need = memory_estimate(cfg)
+    if need > total / 2:
+        fail(f"--pop {cfg.pop}, --horizon {cfg.horizon}, --changes {cfg.changes}, --generations "
+             f"{cfg.generations}, --workers {cfg.workers} need about {need / 2 ** 30:.0f} GB, more "
+             f"than half of this machine's {total / 2 ** 30:.0f} GB")
