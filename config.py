@@ -62,6 +62,11 @@ class Config:
     discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
                             "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
+    goal_velocities: str = arg("uniform", "robots: how v_g is drawn: uniform (M_1 and each new v_g "
+                               "uniform over the robot's range) or authors (as the authors' task "
+                               "files: M_1 at 0.2 / 0.5 / 0.5, new v_g in 0.38-0.42 (Swimmer), "
+                               "0.10-0.20 or 0.80-0.90 (Hopper), 0.1-0.5 or 0.8-2.0 (HalfCheetah))",
+                               choices=["uniform", "authors"])
     env_seed: Optional[int] = arg(None, "seed of the environment sequence (default: --seed)")
     changes: int = arg(1, "K environment changes M_1 -> ... -> M_{K+1}")
     pop: int = arg(16, "population m (even: m/2 antithetic pairs)")
@@ -169,7 +174,7 @@ def is_protocol(cfg):
 # without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.
 PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
            "fitness", "schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
-           "delta_rho_n", "delta_rho_q", "start_method")
+           "delta_rho_n", "delta_rho_q", "goal_velocities", "start_method")
 PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
 ONE_CASE = ("case", "metric", "baseline", "discrepancy")
 SEED_LIMIT = 2 ** 63        # seeds are hashed as 64-bit ints (nes.hash_key): larger ones would wrap
@@ -198,6 +203,8 @@ def check_mode(cfg):
         for name, (ok, what) in needs.items():
             if name in cfg.given and not ok:
                 fail(f"{flag(name)} applies only with {what}")
+    if "goal_velocities" in cfg.given and cfg.case not in ROBOTS and not (cfg.table or cfg.figure):
+        fail(f"--goal-velocities applies only to the robots, not case {cfg.case}")
     for name in ("delta_rho_n", "delta_rho_q"):
         if name in cfg.given and cfg.schedule != "paper":
             fail(f"{flag(name)} applies only with --schedule paper")

@@ -56,11 +56,17 @@ class Locomotion(gymnasium.Env):
     c = 1.0                    # weight of |v_x - v_g|
     ctrl_cost = 1e-2           # weight of ||a||^2
     alive_bonus = 1.0
-    v_range = (0.0, 1.0)       # where v_g is drawn from
+    v_range = (0.0, 1.0)       # where v_g is drawn from ('uniform')
+    # 'authors': M_1's v_g and the intervals new v_g come from in the authors' published
+    # task files (saves/<robot>/tasks.npy of their repository), one interval picked at random
+    authors_v = (0.5, ((0.0, 1.0),))
     task_dim = 1
 
-    def __init__(self, horizon=100):
+    def __init__(self, horizon=100, velocities="uniform"):
+        if velocities not in VELOCITIES:
+            raise ValueError(f"velocities must be one of {VELOCITIES}, got {velocities!r}")
         self.horizon = horizon
+        self.velocities = velocities
         self.model = load_model(self.xml)
         self.data = mujoco.MjData(self.model)
         self.dt = self.model.opt.timestep * self.frame_skip
@@ -83,10 +89,17 @@ class Locomotion(gymnasium.Env):
 
     # ------------------------------------------------------------ tasks
     def original_task(self, rng):
+        """M_1's v_g: drawn like a new one ('uniform'), or the authors' ('authors')."""
+        if self.velocities == "authors":
+            return np.array([self.authors_v[0]])
         return self.sample_task(rng)
 
     def sample_task(self, rng):
-        """v_g uniform in the robot's range."""
+        """A new v_g: uniform in the robot's range ('uniform'), or uniform in one of the
+        authors' intervals, each as likely ('authors')."""
+        if self.velocities == "authors":
+            intervals = self.authors_v[1]
+            return np.array([rng.uniform(*intervals[rng.integers(len(intervals))])])
         return np.array([rng.uniform(*self.v_range)])
 
     def set_task(self, task):
@@ -158,11 +171,13 @@ class Locomotion(gymnasium.Env):
 class Swimmer(Locomotion):
     xml, frame_skip, skip_qpos, reset_noise = "swimmer.xml", 4, 2, 0.1
     c, ctrl_cost, v_range = 2.0, 1e-4, (0.0, 0.5)
+    authors_v = (0.2, ((0.38, 0.42),))
 
 
 class Hopper(Locomotion):
     xml, frame_skip, reset_noise = "hopper.xml", 4, 5e-3
     c, ctrl_cost, v_range = 2.0, 1e-2, (0.0, 1.0)
+    authors_v = (0.5, ((0.10, 0.20), (0.80, 0.90)))
 
     def _obs(self):
         qvel = np.minimum(np.maximum(self.qvel, -10.0), 10.0)    # np.clip's numbers, faster
@@ -179,6 +194,7 @@ class Hopper(Locomotion):
 class HalfCheetah(Locomotion):
     xml, frame_skip, reset_noise = "half_cheetah.xml", 5, 0.1
     c, ctrl_cost, v_range = 1.0, 1e-2, (0.0, 2.0)
+    authors_v = (0.5, ((0.1, 0.5), (0.8, 2.0)))
 
     def _obs(self):
         """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 8."""
@@ -191,9 +207,10 @@ class HalfCheetah(Locomotion):
 
 
 ROBOTS = {"swimmer": Swimmer, "hopper": Hopper, "halfcheetah": HalfCheetah}
+VELOCITIES = ("uniform", "authors")
 
 
-def make(robot, horizon=100):
+def make(robot, horizon=100, velocities="uniform"):
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; choose from {sorted(ROBOTS)}")
-    return ROBOTS[robot](horizon)
+    return ROBOTS[robot](horizon, velocities)

@@ -25,7 +25,8 @@ from names import METHOD_NAMES, METRIC_NAMES, ROBOTS, case_name
 write_json = store.write_json
 
 COMMON = ("case", "discrepancy", "seed", "env_seed", "pop", "sigma", "horizon", "generations",
-          "lr", "pretrain_lr")
+          "lr", "pretrain_lr", "goal_velocities")
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(Config)}    # for settings added later
 IWIES = ("pretrain_generations", "fitness")
 WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
             "delta_rho_n", "delta_rho_q")
@@ -34,7 +35,8 @@ WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "deca
 def settings(cfg, method):
     """The settings a results file of `method` depends on, from a configuration (a Config,
     or a results file's saved `config` dict): what a resume compares before reusing it."""
-    get = cfg.get if isinstance(cfg, dict) else functools.partial(getattr, cfg)
+    get = ((lambda name: cfg.get(name, DEFAULTS[name])) if isinstance(cfg, dict)
+           else functools.partial(getattr, cfg))
     names = COMMON + (("universal_seed",) if method in baselines.BASELINES else
                       IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ()))
     out = {name: get(name) for name in names}
@@ -121,11 +123,12 @@ def plot_curves(path, cfg, curves):
     os.replace(tmp, path)
 
 
-def env_factory(case, horizon):
-    """A picklable callable that builds the environment of `case` (workers call it too)."""
+def env_factory(case, horizon, velocities="uniform"):
+    """A picklable callable that builds the environment of `case` (workers call it too);
+    velocities: the robots' goal-velocity distribution (--goal-velocities)."""
     if case in ROBOTS:
         import envs_mujoco          # only the robots need mujoco
-        return functools.partial(envs_mujoco.make, case, horizon)
+        return functools.partial(envs_mujoco.make, case, horizon, velocities)
     return functools.partial(envs_nav.make, int(case), horizon)
 
 
@@ -177,7 +180,7 @@ def run(cfg, log=print):
     are not already on disk (with --resume), one results file per change as soon as it
     is adapted; then the learning curves of every requested method from disk (also when
     interrupted).  Returns ({method: [average return per change]}, saved paths)."""
-    make_env = env_factory(cfg.case, cfg.horizon)
+    make_env = env_factory(cfg.case, cfg.horizon, cfg.goal_velocities)
     cfg.tasks = draw_tasks(cfg, make_env())
     metrics, methods = methods_of(cfg)
     os.makedirs(cfg.out, exist_ok=True)

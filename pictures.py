@@ -96,7 +96,7 @@ def observe(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights.ma
 
     Returns dict(tasks, theta_star, b_star, runs={metric: adapt's dict})."""
     log = log or (lambda msg: None)
-    make_env = make_env or experiment.env_factory(cfg.case, cfg.horizon)
+    make_env = make_env or experiment.env_factory(cfg.case, cfg.horizon, cfg.goal_velocities)
     cfg.tasks = experiment.draw_tasks(cfg, make_env())[:2]   # M_1 and M_2, as experiment.run draws them
     res = dict(tasks=cfg.tasks, runs={})
     with pool.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
