@@ -27,6 +27,8 @@ import gymnasium
 import mujoco
 import numpy as np
 
+import names
+
 
 def model_path(xml):
     """The model file shipped inside the installed gymnasium package (never copied here)."""
@@ -206,7 +208,7 @@ class HalfCheetah(Locomotion):
                 s * self.np_random.standard_normal(self.model.nv))
 
 
-ROBOTS = {"swimmer": Swimmer, "hopper": Hopper, "halfcheetah": HalfCheetah}
+ROBOTS = dict(zip(names.ROBOTS, (Swimmer, Hopper, HalfCheetah)))      # names.py's order
 VELOCITIES = ("uniform", "authors")
 
 
