@@ -6,8 +6,10 @@ method, one results file each, and the paper's tables and figures from them.
     python run.py --case 2 --metric all --runs 10 --seeds 3
 
 Every (case, method, run, seed) is one `run.py` job with its own files under
-OUT/protocol/case{C}/ (OUT/quick/ with --quick); a job whose files exist is skipped, so
-an interrupted protocol resumes where it stopped.  Reporting is tables.py's.
+OUT/protocol/case{C}/ (OUT/quick/ with --quick); a job whose files exist, are readable
+and were made with the same settings is skipped, so an interrupted protocol resumes where
+it stopped (a file of other settings is set aside as *.stale and recomputed).  The
+tables and figures read only the files of this protocol's jobs.  Reporting is tables.py's.
 """
 import os
 import time
