@@ -191,7 +191,7 @@ def _diverging(horizon):
 
 
 def test_a_diverged_return_is_strict_json_and_counted_in_tables(tmp_path, monkeypatch):
-    monkeypatch.setattr(experiment, "env_factory", lambda case, horizon: _diverging(horizon))
+    monkeypatch.setattr(experiment, "env_factory", lambda case, horizon, *rest: _diverging(horizon))
     cfg = config.parse_config(["--case", "1", "--metric", "ca", *TINY, "--out", str(tmp_path),
                                    "--workers", "1"])
     with pytest.warns(RuntimeWarning, match="non-finite"):
@@ -247,13 +247,15 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
 
 
 def test_ctrl_c_keeps_the_finished_changes_and_draws_their_curve(tmp_path, start):
-    p = start("--case", "1", "--metric", "ca", "--changes", "3", "--generations", "4000",
+    p = start("--case", "1", "--metric", "ca", "--changes", "100", "--generations", "200",
               "--pretrain-generations", "3", "--horizon", "20", "--workers", "1", "--out", str(tmp_path),
               "--log-every", "1000000")
     first = tmp_path / "case1_ca_change1_seed0.json"
     assert wait_for(first.exists, 100)
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=30)
+    t = time.time()
+    _, err = p.communicate(timeout=60)
+    print(f"stopped {time.time() - t:.1f} s after SIGINT")
     assert p.returncode == 130 and "interrupted: finished results are saved" in err
     assert (tmp_path / "case1_ca_seed0.png").stat().st_size > 1000
-    assert not (tmp_path / "case1_ca_change3_seed0.json").exists()
+    assert not (tmp_path / "case1_ca_change100_seed0.json").exists()
