@@ -27,6 +27,12 @@ def cli(*args, timeout=120):
                           text=True, timeout=timeout)
 
 
+def _ctrl_c_as_a_terminal_gives_it():
+    """A shell's background job (CI's may be one) starts with SIGINT ignored, and Python then
+    keeps ignoring it; a run started from a terminal has it, as these tests assume."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.fixture
 def start():
     """Start run.py with these arguments; whatever happens, kill it and its children at the end."""
@@ -34,7 +40,8 @@ def start():
 
     def start(*args):
         started.append(subprocess.Popen([sys.executable, "run.py", *args], cwd=ROOT, text=True,
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE))
+                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                        preexec_fn=_ctrl_c_as_a_terminal_gives_it))
         return started[-1]
     yield start
     for p in started:
