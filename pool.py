@@ -254,15 +254,15 @@ def ray_pool(processes, initializer=None, initargs=()):
 
 
 class Evaluator:
-    """Evaluates theta and its antithetic population, in-process or on a persistent Pool.
+    """Evaluates theta and its antithetic population, in-process or on a persistent pool.
 
     make_env: a picklable callable returning an environment (the workers build their own).
-    workers: 1 runs in this process; N > 1 starts one Pool of N - 1 processes for the
-    whole run, and this process is the N-th worker: it evaluates the first share of the
-    population while the pool evaluates the others, so the pool's round trip overlaps
-    with useful work.  start_method: None (the platform default), 'fork', 'spawn' or
-    'forkserver'.  pool: 'mp' (multiprocessing) or 'ray' (Ray's Pool, see ray_pool; the
-    same worker functions, the same results).  lockstep: evaluate each share with
+    workers: 1 runs in this process; N > 1 starts one pool of N - 1 processes for the
+    whole run (process_pool), and this process is the N-th worker: it evaluates the first
+    share of the population while the pool evaluates the others, so the pool's round trip
+    overlaps with useful work.  A pool process that dies raises WorkerDied.  start_method:
+    None (the platform default), 'fork', 'spawn' or 'forkserver'.  pool: 'mp' (worker
+    processes) or 'ray' (Ray's Pool, see ray_pool; the same functions, the same results).  lockstep: evaluate each share with
     `rollouts` where it applies (the default MLP; other policies take the readable path);
     False always takes the readable path.  Use as a context manager so the pool never
     outlives the run.
