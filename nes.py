@@ -399,7 +399,7 @@ class Evaluator:
 
 # ---------------------------------------------------------------- Algorithm 2
 def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
-           weight_fn=None, progress=None, fitness="utility", monitor=None):
+           weight_fn=None, progress=None, fitness="utility", monitor=None, sigma_fn=None):
     """Run `generations` generations of (instance-weighted) NES from theta on `task`.
 
     task: the task of every episode, or a callable task(g) -> a list of m/2 + 1 tasks for
@@ -415,6 +415,8 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     w = 1)), for telemetry and pictures; it costs one more (m, d) product.
     fitness: 'utility' (rank_utility of the returns, the authors' code) or 'return' (the
     raw returns, eqs. (8) and (13) as printed; a non-finite return counts as the worst).
+    sigma_fn(g) -> the sigma of generation g (perturbations and eq. (13) alike), or None
+    for the constant `sigma` (escape.py's diversity remedy raises it while behaviours coincide).
     Returns theta, the per-generation return of the unperturbed theta (before its update),
     and the behaviour of the final theta."""
     if pop % 2 or pop <= 0:
@@ -423,7 +425,8 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     for g in range(generations):
         keys = [tuple(seed_key) + (g, k) for k in range(pop // 2)]
         tasks = task(g) if callable(task) else task
-        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma, reset_seed(seed_key, g))
+        sigma_g = sigma if sigma_fn is None else sigma_fn(g)
+        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma_g, reset_seed(seed_key, g))
         bad = ~np.isfinite(f)
         if bad.any():
             warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
@@ -434,10 +437,10 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
             u = np.where(bad, f[~bad].min() if (~bad).any() else 0.0, f)
         w = np.ones(pop) if weight_fn is None else weight_fn(g, f, b)
         eps = antithetic(np.array([perturbation(key, theta.size) for key in keys]))
-        grad = weighted_gradient(eps, u, w, sigma)
+        grad = weighted_gradient(eps, u, w, sigma_g)
         if monitor is not None:
             monitor(g, dict(theta=theta, r_theta=float(r_theta), f=f, u=u, w=w, b=b, grad=grad,
-                            grad_plain=weighted_gradient(eps, u, np.ones(pop), sigma)))
+                            grad_plain=weighted_gradient(eps, u, np.ones(pop), sigma_g)))
         theta = gradient_step(theta, grad, lr)
         returns.append(float(r_theta))
         if progress is not None:

@@ -161,3 +161,25 @@ def make_weight_fn(metric, b_star, cfg):
     if metric not in METRICS:
         raise ValueError(f"unknown metric {metric!r}")
     return weight_fn
+
+
+# ---------------------------------------------------------------- beyond the paper (escape.py)
+def behaviour_spread(b, distance=nav_distance):
+    """How far apart the population's behaviours are: the mean over the m instances of
+    the distance (eq. (20) by default) from each behaviour to the population's mean
+    behaviour.  b (m, H, 2) -> a number >= 0; 0 when every instance did the same thing,
+    in which case no weighting of the instances by their behaviour can tell them apart."""
+    b = np.asarray(b, dtype=float)
+    return float(np.mean(distance(b, b.mean(axis=0))))
+
+
+def knn_novelty(b, archive, k=10, distance=nav_distance):
+    """Novelty as in NS-ES (Conti et al. 2018): the mean distance from each behaviour to
+    its k nearest neighbours in an archive of past behaviours (eq. (14)'s distance, here
+    eq. (20), to many references instead of the single b(pi_theta*)).
+
+    b (m, H, 2), archive (A, H, 2) with A >= 1 -> (m,); k is capped at A."""
+    archive = np.asarray(archive, dtype=float)
+    d = np.stack([distance(archive, bi) for bi in np.asarray(b, dtype=float)])   # (m, A)
+    k = min(k, archive.shape[0])
+    return np.sort(d, axis=1)[:, :k].mean(axis=1)

@@ -1,0 +1,461 @@
+"""Case II, the escape study: does the adapted policy get round the moved square?
+
+    python escape.py trap  --theta seed:0 --out results/escape/trap          # no ES: where theta* freezes
+    python escape.py draws --theta seed:0 --n 30 --methods n --out results/escape/draws/n
+    python escape.py draws --theta seed:0 --n 30 --methods n --remedy sigma --out results/escape/draws/n-sigma
+    python escape.py map   --theta seed:0 --grid 5 --seeds 1 --methods ca,n,mix --out results/escape/map
+    python escape.py cases --case 1 --seeds 0-9 --methods n,mix --remedy sigma --out results/escape/case1/sigma
+    python escape.py summary results/escape/draws/*                        # k/n escapes, Wilson 95%
+
+Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
+centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
+the unperturbed theta passes ESCAPE_LEVEL (-50) at some generation: an agent that stays
+below the square is at least 0.7 from the goal for most of its 100 steps and cannot.
+
+--theta: `seed:S` is this project's theta* (pre-trained as `run.py --case 2 --seed S`
+does, cached in --cache), or the path of an .npz file holding `theta` (d,) (the MLP
+2 -> 128 -> 128 -> 2 as one flat vector, per layer W (fan_in, fan_out) row-major, then its
+bias, as `nes.unflatten` reads it) and `b_star` (H, 2) (its behaviour, eq. (19), in the
+original environment, square at (0.5, 0.5)).
+
+Remedies (beyond the paper; each an option, none changes run.py's defaults), --remedy:
+  none    the paper's novelty, eq. (14) against b(pi_theta*) in the old environment;
+  newref  novelty against theta*'s behaviour in the *new* environment (where it freezes);
+  knn     NS-ES novelty: mean distance to the k = 10 nearest of an archive holding b* and
+          the unperturbed theta's behaviour of every past generation (weights.knn_novelty);
+  sigma   the paper's novelty, and while the population's behaviours coincide
+          (weights.behaviour_spread < COLLAPSED) sigma doubles each generation (up to
+          8 sigma), halving back towards sigma once they differ (DiversityRestorer);
+  sigma+newref  both.
+Every result is one JSON file, written as soon as its run ends; existing files are skipped,
+so every command resumes.  --stop-on-escape (draws and map; on by default there) ends a
+run at its escape generation: its escape counts, its average return is not reported.
+"""
+import argparse
+import glob
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+import nes
+import run
+import weights
+
+ESCAPE_LEVEL = -50.0
+COLLAPSED = 2e-3          # behaviour spread (mean distance to the mean trace) below which behaviours "coincide"
+REMEDIES = ("none", "newref", "knn", "sigma", "sigma+newref")
+
+
+# ---------------------------------------------------------------- counting escapes
+def escape_generation(returns, level=ESCAPE_LEVEL):
+    """1-based generation of the first return above `level`, or None (never escaped).
+    None entries (non-finite returns in a results file) never count."""
+    return next((g + 1 for g, r in enumerate(returns) if r is not None and r > level), None)
+
+
+def count_escapes(curves, level=ESCAPE_LEVEL):
+    """(runs that escaped, runs) over a list of return curves."""
+    hits = [escape_generation(c, level) is not None for c in curves]
+    return sum(hits), len(hits)
+
+
+def wilson_interval(k, n, z=1.96):
+    """Wilson's score interval for a proportion k/n (95% for z = 1.96): (low, high)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+# ---------------------------------------------------------------- the squares
+def paper_squares(n, seed=0):
+    """n square centres from the paper's distribution U(-0.1, 0.1)^2 (the same n for every
+    method: draw j is row j of one generator's output)."""
+    return np.random.default_rng([seed, 12]).uniform(-0.1, 0.1, size=(n, 2))
+
+
+def grid_squares(k):
+    """The k x k grid of centres on [-0.1, 0.1]^2, corners included: [(i, j, centre)], i
+    the column (x), j the row (y)."""
+    xs = np.linspace(-0.1, 0.1, k) if k > 1 else np.zeros(1)
+    return [(i, j, np.array([xs[i], xs[j]])) for j in range(k) for i in range(k)]
+
+
+def freeze_step(trace, tol=1e-12):
+    """Steps a deterministic navigation trace (H, 2) moves before it stops for good: a
+    refused move leaves the observation, hence the action, unchanged, so once the agent
+    stands still it stands still to the end.  H when it never stops."""
+    moved = np.flatnonzero(np.abs(np.diff(trace, axis=0)).max(axis=1) > tol)
+    return int(moved[-1]) + 1 if len(moved) else 0
+
+
+def trapped(theta, square, horizon=100):
+    """(True when theta freezes after its first step in the square at `square`, the freeze
+    step, the final position): the first-step trap of docs/case2.md."""
+    env = run.env_factory("2", horizon)()
+    env.set_task(square)
+    _, trace = nes.rollout(env, theta, seed=0)
+    k = freeze_step(trace)
+    return k <= 1, k, trace[-1]
+
+
+# ---------------------------------------------------------------- theta*
+def load_theta(spec, cache, log=lambda *a: None):
+    """theta*, b(pi_theta*) from `seed:S` (run.py's Case II pre-training, cached) or a path."""
+    if spec.startswith("seed:"):
+        cfg = case_config(2, ["--seed", spec[5:], "--cache", cache])
+        with nes.Evaluator(run.env_factory("2", cfg.horizon), workers=1) as ev:
+            theta, b, _ = run.pretrained(cfg, ev, cfg.tasks[0], log)
+        return theta, b
+    with np.load(spec) as z:
+        return np.array(z["theta"], dtype=float), np.array(z["b_star"], dtype=float)
+
+
+# ---------------------------------------------------------------- the remedies
+class DiversityRestorer:
+    """Raise sigma while the population's behaviours coincide, then return to sigma.
+
+    observe(b) after each generation: when weights.behaviour_spread(b) < threshold the
+    level k rises by one (at most k_max), else falls by one (at least 0); sigma(g) =
+    sigma0 * 2^k.  A per-generation sigma for nes.evolve(sigma_fn=...): eq. (13) divides
+    by the sigma that drew the perturbations, so each step stays an unbiased estimate of
+    the gradient of the (wider) Gaussian smoothing."""
+
+    def __init__(self, sigma0, threshold=COLLAPSED, k_max=3):
+        self.sigma0, self.threshold, self.k_max, self.k = sigma0, threshold, k_max, 0
+
+    def observe(self, b):
+        collapsed = weights.behaviour_spread(b) < self.threshold
+        self.k = min(self.k + 1, self.k_max) if collapsed else max(self.k - 1, 0)
+
+    def sigma(self, g):
+        return self.sigma0 * 2.0 ** self.k
+
+
+class RecordingEvaluator:
+    """An nes.Evaluator that remembers the behaviour of the unperturbed theta of the last
+    evaluate() (the archive of the knn remedy holds these)."""
+
+    def __init__(self, evaluator):
+        self.inner, self.last_b_theta = evaluator, None
+
+    def evaluate(self, theta, task, keys, sigma, seed=None):
+        r, b_theta, f, b = self.inner.evaluate(theta, task, keys, sigma, seed)
+        self.last_b_theta = b_theta
+        return r, b_theta, f, b
+
+
+def remedy_weight_fn(metric, b_star, schedule, remedy, b_new=None, evaluator=None, k=10):
+    """The weight_fn(g, f, b) of `metric` ('n' or 'mix'; 'ca', 'fs': None) with the
+    remedy's novelty.  'none' and 'sigma': weights.make_weight_fn unchanged; 'newref'
+    (and 'sigma+newref'): novelty against b_new, theta*'s behaviour in the new
+    environment; 'knn': novelty = weights.knn_novelty against an archive that starts
+    as [b_star] and gains the unperturbed theta's behaviour each generation (read from
+    a RecordingEvaluator), then weighted by eq. (15) or the authors' mixing."""
+    if remedy in ("none", "sigma"):
+        return weights.make_weight_fn(metric, b_star, schedule)
+    if remedy in ("newref", "sigma+newref"):
+        return weights.make_weight_fn(metric, b_new, schedule)
+    if remedy != "knn":
+        raise ValueError(f"unknown remedy {remedy!r}")
+    if metric in ("fs", "ca"):
+        return None
+    archive = [np.asarray(b_star, dtype=float)]
+
+    def weight_fn(g, f, b):
+        if evaluator.last_b_theta is not None and g > 0:
+            archive.append(evaluator.last_b_theta)
+        N = weights.knn_novelty(b, np.array(archive), k)
+        rho_n = weights.temperature(g, schedule.rho_n, schedule.schedule, schedule.decay_n, schedule.delta_rho_n)
+        if metric == "n":
+            return weights.novelty_weights(N, rho_n)
+        rho_q = weights.temperature(g, schedule.rho_q, schedule.schedule, schedule.decay_q, schedule.delta_rho_q)
+        return weights.product_mixing_weights(N, weights.quality(f), rho_n, rho_q)
+    return weight_fn
+
+
+# ---------------------------------------------------------------- one adaptation
+class _Escaped(Exception):
+    pass
+
+
+def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="none",
+          stop_on_escape=False, level=ESCAPE_LEVEL):
+    """Adapt theta* to `task` with `metric` and `remedy`, as run.adapt does (same keys,
+    same schedule from cfg; remedy 'none' gives run.adapt's returns bit for bit).
+
+    Returns a dict: returns (per generation), escape_generation, stopped_early, spread
+    (weights.behaviour_spread per generation), sigma (per generation), first_move_sd
+    (standard deviation over the population of the first move's x and y)."""
+    if metric == "fs":
+        env = evaluator.env
+        theta_star = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                                    np.random.default_rng([seed_key[0], 2, seed_key[2]]))
+    b_new = None
+    if "newref" in remedy:
+        env = run.env_factory(cfg.case, cfg.horizon)()
+        env.set_task(task)
+        _, b_new = nes.rollout(env, theta_star, seed=nes.reset_seed(seed_key, 0))
+    rec = RecordingEvaluator(evaluator)
+    weight_fn = remedy_weight_fn(metric, b_star, run.Schedule(cfg), remedy, b_new, rec)
+    restorer = DiversityRestorer(cfg.sigma) if "sigma" in remedy.split("+") else None
+    out = dict(returns=[], spread=[], sigma=[], first_move_sd=[])
+
+    def weighted(g, f, b):
+        out["spread"].append(weights.behaviour_spread(b))
+        out["sigma"].append(cfg.sigma if restorer is None else restorer.sigma(g))
+        out["first_move_sd"].append(np.std(b[:, 1] - b[:, 0], axis=0).tolist())
+        w = np.ones(len(f)) if weight_fn is None else weight_fn(g, f, b)
+        if restorer is not None:
+            restorer.observe(b)
+        return w
+
+    def progress(g, r):
+        out["returns"].append(float(r))
+        if stop_on_escape and r > level:
+            raise _Escaped
+
+    try:
+        nes.evolve(rec, theta_star, task, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, seed_key,
+                   weight_fn=weighted, progress=progress, fitness=cfg.fitness,
+                   sigma_fn=None if restorer is None else restorer.sigma)
+        out["stopped_early"] = False
+    except _Escaped:
+        out["stopped_early"] = True
+    out["escape_generation"] = escape_generation(out["returns"], level)
+    return out
+
+
+def case_config(case, extra=()):
+    """run.py's configuration of `case` at --workers 1 (plus any run.py flags in extra),
+    with cfg.tasks = [M_1's task, M_2's task] drawn as run.py draws them from --seed."""
+    cfg = run.parse_config(["--case", str(case), "--workers", "1", *extra])
+    cfg.tasks = run.draw_tasks(cfg, run.env_factory(cfg.case, cfg.horizon)())
+    return cfg
+
+
+def save(path, record):
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    run.write_json(path, record)
+
+
+def run_case2(path, cfg, evaluator, metric, theta, b_star, square, seed_key, remedy, stop, meta):
+    """One Case II adaptation, saved to `path` unless it exists already."""
+    if os.path.exists(path):
+        return None
+    start = time.perf_counter()
+    out = adapt(cfg, evaluator, metric, theta, b_star, np.asarray(square, float), seed_key,
+                remedy, stop_on_escape=stop)
+    is_trap = trapped(theta, square, cfg.horizon)
+    record = dict(case="2", metric=metric, remedy=remedy, square=list(map(float, square)),
+                  seed_key=list(seed_key), decay_n=cfg.decay_n, generations=cfg.generations,
+                  theta_star_trapped=bool(is_trap[0]), theta_star_freeze_step=is_trap[1],
+                  seconds=time.perf_counter() - start, **meta, **out)
+    if not out["stopped_early"]:
+        record["average_return"] = float(np.mean(out["returns"]))
+    save(path, record)
+    return record
+
+
+def _log(quiet):
+    return (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+
+
+# ---------------------------------------------------------------- commands
+def cmd_draws(a):
+    """--n draws from U(-0.1, 0.1)^2, each method (and the remedy) on every draw; draw j
+    uses the ES key (es_seed, 12, j) for every method (common random numbers)."""
+    log = _log(a.quiet)
+    theta, b_star = load_theta(a.theta, a.cache, log)
+    cfg = case_config(2, a.run_args)
+    squares = paper_squares(a.n, a.draw_seed)
+    with nes.Evaluator(run.env_factory("2", cfg.horizon), workers=1) as ev:
+        for s in a.seed_list:
+            for j, sq in enumerate(squares):
+                for m in a.method_list:
+                    path = os.path.join(a.out, f"draw{j:03d}_{m}_seed{s}.json")
+                    r = run_case2(path, cfg, ev, m, theta, b_star, sq, (s, 12, j), a.remedy,
+                                  a.stop_on_escape, dict(theta=a.label, draw=j, draw_seed=a.draw_seed))
+                    if r:
+                        log(f"draw {j} {m} seed {s} {sq.round(3)}: escape {r['escape_generation']} "
+                            f"({r['seconds']:.0f} s)")
+
+
+def cmd_map(a):
+    """The escape map: every cell of a --grid x --grid grid, each method, --seeds ES seeds
+    (key (s, 13, cell)), one file per cell/method/seed, then the picture."""
+    log = _log(a.quiet)
+    theta, b_star = load_theta(a.theta, a.cache, log)
+    cfg = case_config(2, a.run_args)
+    with nes.Evaluator(run.env_factory("2", cfg.horizon), workers=1) as ev:
+        for s in a.seed_list:
+            for i, j, sq in grid_squares(a.grid):
+                for m in a.method_list:
+                    path = os.path.join(a.out, f"cell{i}_{j}_{m}_seed{s}.json")
+                    r = run_case2(path, cfg, ev, m, theta, b_star, sq, (s, 13, j * a.grid + i),
+                                  a.remedy, a.stop_on_escape, dict(theta=a.label, cell=[i, j], grid=a.grid))
+                    if r:
+                        log(f"cell {i},{j} {m} seed {s}: escape {r['escape_generation']} ({r['seconds']:.0f} s)")
+    png = draw_map(a.out, theta, a.grid, a.method_list, cfg.horizon)
+    log(f"saved {png}")
+
+
+def draw_map(directory, theta, k, methods, horizon=100, fine=41):
+    """escape_map.png in `directory`: one panel per method, each cell's escape rate over
+    its seeds (grey: not run), the first-step trap region (theta* freezes after one step,
+    from `fine` x `fine` rollouts of theta*) hatched."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    xs = np.linspace(-0.1, 0.1, fine)
+    trap = np.array([[trapped(theta, np.array([x, y]), horizon)[0] for x in xs] for y in xs])
+    half = 0.1 / (k - 1) if k > 1 else 0.1
+    fig, axes = plt.subplots(1, len(methods), figsize=(3.6 * len(methods) + 0.8, 3.6), squeeze=False)
+    for ax, m in zip(axes[0], methods):
+        rate = np.full((k, k), np.nan)
+        for i, j, _ in grid_squares(k):
+            hits = [json.load(open(p))["escape_generation"] is not None
+                    for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
+            if hits:
+                rate[j, i] = np.mean(hits)
+        im = ax.imshow(rate, origin="lower", extent=[-0.1 - half, 0.1 + half] * 2, vmin=0, vmax=1,
+                       cmap="viridis")
+        ax.contourf(xs, xs, trap.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
+        ax.contour(xs, xs, trap.astype(float), levels=[0.5], colors="white", linewidths=1.2)
+        ax.set(title=run.METHOD_NAMES[m], xlabel="square centre x", ylabel="square centre y")
+    fig.colorbar(im, ax=axes[0].tolist(), label="escape rate", shrink=0.85)
+    fig.suptitle("Case II escapes per square centre (hatched: theta* freezes after its first step)",
+                 fontsize=9)
+    path = os.path.join(directory, "escape_map.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def cmd_trap(a):
+    """No ES: theta*'s freeze step on a fine grid, the share of trapped squares among
+    --n draws from U(-0.1, 0.1)^2, and the trap picture."""
+    theta, b_star = load_theta(a.theta, a.cache, _log(a.quiet))
+    squares = paper_squares(a.n, a.draw_seed)
+    res = [trapped(theta, sq) for sq in squares]
+    k = sum(t for t, _, _ in res)
+    lo, hi = wilson_interval(k, len(res))
+    b_end = b_star[-1]
+    summary = dict(theta=a.label, n=len(res), trapped=k, share=k / len(res), wilson95=[lo, hi],
+                   freeze_steps=np.bincount([s for _, s, _ in res]).tolist(),
+                   b_star_final=b_end.tolist(), b_star_goal_distance=float(np.hypot(*(b_end - (0, 0.5)))),
+                   b_star_freeze_step=freeze_step(b_star))
+    os.makedirs(a.out, exist_ok=True)
+    run.write_json(os.path.join(a.out, "trap.json"), summary)
+    print(json.dumps(summary))
+
+
+def cmd_cases(a):
+    """Case I or the complex case, --seeds as run.py's --seed (same M_1 -> M_2, same ES keys
+    as run.py), each method with the remedy: are the paper's averages kept?"""
+    log = _log(a.quiet)
+    for s in a.seed_list:
+        cfg = case_config(a.case, ["--seed", str(s), "--cache", a.cache, *a.run_args])
+        with nes.Evaluator(run.env_factory(cfg.case, cfg.horizon), workers=1) as ev:
+            theta, b_star, _ = run.pretrained(cfg, ev, cfg.tasks[0], log)
+            for m in a.method_list:
+                path = os.path.join(a.out, f"case{cfg.case}_{m}_seed{s}.json")
+                if os.path.exists(path):
+                    continue
+                start = time.perf_counter()
+                out = adapt(cfg, ev, m, theta, b_star, cfg.tasks[1], (s, 1, 1), a.remedy)
+                save(path, dict(case=cfg.case, metric=m, remedy=a.remedy, seed=s, decay_n=cfg.decay_n,
+                                average_return=float(np.mean(out["returns"])),
+                                seconds=time.perf_counter() - start, **out))
+                log(f"case {cfg.case} {m} seed {s}: {np.mean(out['returns']):.2f}")
+
+
+def summary(directories, level=ESCAPE_LEVEL):
+    """Markdown: per directory and method, escapes k/n with Wilson's 95% interval, on
+    theta*-trapped and escapable squares, the mean average return of the runs that ran
+    to the end, and the mean seconds per run."""
+    lines = ["| results | method | escapes | Wilson 95% | trapped squares | other squares | "
+             "median escape gen | average return (full runs) | s/run |",
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for d in directories:
+        rs = [json.load(open(p)) for p in sorted(glob.glob(os.path.join(d, "*.json")))
+              if not p.endswith("trap.json")]
+        for m in run.METHOD_NAMES:
+            mine = [r for r in rs if r.get("metric") == m]
+            if not mine:
+                continue
+            if "square" not in mine[0]:          # cmd_cases' files: averages only
+                mean, se = np.mean([r["average_return"] for r in mine]), \
+                    np.std([r["average_return"] for r in mine], ddof=1) / np.sqrt(len(mine))
+                lines.append(f"| {d} | {run.METHOD_NAMES[m]} | - | - | - | - | - | "
+                             f"{mean:.2f} +- {se:.2f} (n={len(mine)}) | {np.mean([r['seconds'] for r in mine]):.1f} |")
+                continue
+            esc = [r["escape_generation"] is not None for r in mine]
+            k, n = sum(esc), len(esc)
+            lo, hi = wilson_interval(k, n)
+            tr = [e for e, r in zip(esc, mine) if r["theta_star_trapped"]]
+            ot = [e for e, r in zip(esc, mine) if not r["theta_star_trapped"]]
+            gens = [r["escape_generation"] for r in mine if r["escape_generation"]]
+            full = [r["average_return"] for r in mine if "average_return" in r]
+            lines.append(f"| {d} | {run.METHOD_NAMES[m]} | {k}/{n} | {lo:.2f}-{hi:.2f} | "
+                         f"{sum(tr)}/{len(tr)} | {sum(ot)}/{len(ot)} | {np.median(gens) if gens else '-'} | "
+                         f"{np.mean(full) if full else float('nan'):.2f} ({len(full)} runs) | "
+                         f"{np.mean([r['seconds'] for r in mine]):.1f} |")
+    return "\n".join(lines)
+
+
+def seed_list(text):
+    """'0-9' -> [0, ..., 9]; '0,3,5' -> [0, 3, 5]."""
+    out = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out += list(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary"])
+    p.add_argument("dirs", nargs="*", help="summary: results directories")
+    p.add_argument("--theta", default="seed:0", help="seed:S (ours) or an .npz path (theta (d,), b_star (H, 2))")
+    p.add_argument("--label", default=None, help="how results files name the theta* (default: "
+                   "seed:S, or the file's name)")
+    p.add_argument("--cache", default=None, help="pre-trained theta* cache (default: "
+                   "results/navigation/case{C}/cache, run.py's README runs' cache)")
+    p.add_argument("--out", default="runs/escape")
+    p.add_argument("--n", type=int, default=30, help="draws from U(-0.1, 0.1)^2")
+    p.add_argument("--draw-seed", type=int, default=0, help="seed of the draws")
+    p.add_argument("--grid", type=int, default=5, help="map: grid size k (k x k cells)")
+    p.add_argument("--seeds", default="0", help="ES seeds (map, draws) or run.py seeds (cases): 0-9 or 0,2")
+    p.add_argument("--methods", default="n", help="comma-separated run.py metrics: ca,n,mix,...")
+    p.add_argument("--remedy", default="none", choices=REMEDIES)
+    p.add_argument("--case", default="1", choices=["1", "3"], help="cases: 1 or 3")
+    p.add_argument("--full", dest="stop_on_escape", action="store_false",
+                   help="draws / map: run every generation even after an escape (default: stop there)")
+    p.add_argument("--quiet", action="store_true")
+    a, rest = p.parse_known_args(argv)
+    a.run_args = rest          # anything else is a run.py flag (e.g. --decay-n 0.1667 --generations 40)
+    a.seed_list, a.method_list = seed_list(a.seeds), a.methods.split(",")
+    if a.label is None:
+        a.label = a.theta if a.theta.startswith("seed:") else os.path.basename(a.theta)
+    if a.cache is None:
+        a.cache = f"results/navigation/case{2 if a.command != 'cases' else a.case}/cache"
+    return a
+
+
+def main(argv=None):
+    a = parse(sys.argv[1:] if argv is None else argv)
+    if a.command == "summary":
+        print(summary(a.dirs))
+        return 0
+    {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases}[a.command](a)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
