@@ -274,6 +274,9 @@ def cmd_draws(a):
     theta, b_star = load_theta(a.theta, a.cache, log)
     cfg = case_config(2, a.run_args)
     squares = paper_squares(a.n, a.draw_seed)
+    if a.squares_from:                        # e.g. the authors' ten rows: an .npz with tasks (n, 2)
+        with np.load(a.squares_from) as z:
+            squares = np.array(z["tasks"], dtype=float)
     with nes.Evaluator(run.env_factory("2", cfg.horizon), workers=1) as ev:
         for s in a.seed_list:
             for j, sq in enumerate(squares):
@@ -430,6 +433,8 @@ def parse(argv):
     p.add_argument("--out", default="runs/escape")
     p.add_argument("--n", type=int, default=30, help="draws from U(-0.1, 0.1)^2")
     p.add_argument("--draw-seed", type=int, default=0, help="seed of the draws")
+    p.add_argument("--squares-from", default=None, help="draws: the squares of an .npz file's "
+                   "`tasks` (n, 2) instead of --n draws")
     p.add_argument("--grid", type=int, default=5, help="map: grid size k (k x k cells)")
     p.add_argument("--seeds", default="0", help="ES seeds (map, draws) or run.py seeds (cases): 0-9 or 0,2")
     p.add_argument("--methods", default="n", help="comma-separated run.py metrics: ca,n,mix,...")

@@ -1,0 +1,174 @@
+"""escape.py: escape counting on hand-made curves, the collapse detector and the remedies'
+novelty on hand-made populations, bit-identity with run.adapt, and the map command on a
+tiny grid."""
+import glob
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import escape
+import nes
+import run
+import weights
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+# ---------------------------------------------------------------- counting escapes
+def test_escape_generation_on_hand_made_curves():
+    assert escape.escape_generation([-90.0, -70.0, -49.9, -80.0]) == 3      # 1-based, first pass only
+    assert escape.escape_generation([-90.0, -50.0, -60.0]) is None          # -50 itself is not above
+    assert escape.escape_generation([None, -10.0]) == 2                     # non-finite never counts
+    assert escape.escape_generation([]) is None
+    assert escape.escape_generation([-30.0, -20.0], level=-25.0) == 2
+    assert escape.count_escapes([[-90, -40], [-90, -90], [-10], [-51]]) == (2, 4)
+
+
+def test_wilson_interval_solves_the_score_equation():
+    # The Wilson bounds are the two p with |k/n - p| = z sqrt(p (1 - p) / n).
+    z = 1.96
+    for k, n in [(3, 30), (15, 30), (1, 10), (29, 30)]:
+        lo, hi = escape.wilson_interval(k, n, z)
+        for p in (lo, hi):
+            assert abs(k / n - p) == pytest.approx(z * np.sqrt(p * (1 - p) / n), rel=1e-9)
+        assert lo < k / n < hi
+    assert escape.wilson_interval(0, 10)[0] == 0.0
+    assert escape.wilson_interval(0, 10)[1] == pytest.approx(z * z / (10 + z * z))
+    assert escape.wilson_interval(10, 10)[1] == 1.0
+
+
+def test_freeze_step_on_hand_made_traces():
+    t = np.zeros((6, 2))
+    assert escape.freeze_step(t) == 0                   # never moved
+    t[1:] = [0.0, 0.1]
+    assert escape.freeze_step(t) == 1                   # one step, then stuck: the first-step trap
+    t[2:] = [0.05, 0.2]
+    assert escape.freeze_step(t) == 2
+    assert escape.freeze_step(np.cumsum(np.ones((6, 2)), axis=0)) == 5     # moving to the end
+
+
+def test_paper_squares_are_the_same_draws_and_inside_the_box():
+    a, b = escape.paper_squares(30), escape.paper_squares(30)
+    assert np.array_equal(a, b) and a.shape == (30, 2) and np.abs(a).max() <= 0.1
+    assert not np.array_equal(a, escape.paper_squares(30, seed=1))
+    cells = escape.grid_squares(3)
+    assert len(cells) == 9 and np.allclose(cells[0][2], [-0.1, -0.1]) and np.allclose(cells[-1][2], [0.1, 0.1])
+
+
+# ---------------------------------------------------------------- collapse detector, remedies
+def test_behaviour_spread_on_hand_made_populations():
+    same = np.tile(np.array([[0.0, -0.5], [0.0, -0.4], [0.0, -0.4]]), (16, 1, 1))
+    assert weights.behaviour_spread(same) < 1e-15                # 0 up to the mean's rounding
+    two = np.zeros((2, 3, 2))
+    two[0, :, 0], two[1, :, 0] = 0.3, -0.3              # mean trace at x = 0, each 0.3 from it
+    assert weights.behaviour_spread(two) == pytest.approx(0.3)
+    one_moves = np.zeros((4, 2, 2))
+    one_moves[0, 1] = [0.4, 0.0]                        # one of 4 moves 0.4 at step 2 of 2
+    # mean trace at step 2 is (0.1, 0): distances per step (0, 0.3) and 3 x (0, 0.1) -> mean 0.075
+    assert weights.behaviour_spread(one_moves) == pytest.approx((0.15 + 3 * 0.05) / 4)
+
+
+def test_knn_novelty_on_a_hand_made_archive():
+    archive = np.zeros((3, 2, 2))
+    archive[1, :, 0], archive[2, :, 0] = 1.0, 3.0       # references at x = 0, 1, 3
+    b = np.zeros((2, 2, 2))
+    b[1, :, 0] = 2.0                                    # instances at x = 0 and x = 2
+    assert np.allclose(weights.knn_novelty(b, archive, k=1), [0.0, 1.0])
+    assert np.allclose(weights.knn_novelty(b, archive, k=2), [0.5, 1.0])
+    assert np.allclose(weights.knn_novelty(b, archive, k=10), [4 / 3, 4 / 3])   # k capped at 3
+    # one reference: eq. (14) with eq. (20), the paper's novelty
+    assert np.allclose(weights.knn_novelty(b, archive[:1], k=10), weights.novelty(b, archive[0]))
+
+
+def test_diversity_restorer_doubles_while_collapsed_and_halves_back():
+    r = escape.DiversityRestorer(0.05, threshold=1e-3, k_max=3)
+    same, apart = np.zeros((4, 3, 2)), np.zeros((4, 3, 2))
+    apart[::2, :, 0] = 0.1
+    assert r.sigma(0) == 0.05
+    for want in (0.1, 0.2, 0.4, 0.4):                   # doubles, capped at 8 sigma
+        r.observe(same)
+        assert r.sigma(1) == pytest.approx(want)
+    for want in (0.2, 0.1, 0.05, 0.05):                 # behaviours differ: halves, floor sigma
+        r.observe(apart)
+        assert r.sigma(1) == pytest.approx(want)
+
+
+def test_knn_weight_fn_archive_grows_with_theta_behaviours():
+    class Sched:
+        rho_n, rho_q, schedule, decay_n, decay_q, delta_rho_n, delta_rho_q = 0.01, 20.0, "authors", 10, 10, 0, 0
+
+    b_star = np.zeros((3, 2))
+    rec = escape.RecordingEvaluator(None)
+    fn = escape.remedy_weight_fn("n", b_star, Sched(), "knn", evaluator=rec, k=1)
+    b = np.zeros((2, 3, 2))
+    b[1, :, 1] = 0.2                                     # instance 1 is 0.2 from b*
+    w0 = fn(0, np.zeros(2), b)
+    assert w0[1] > w0[0] and w0.sum() == pytest.approx(2)
+    rec.last_b_theta = b[1].copy()                       # theta now behaves like instance 1
+    w1 = fn(1, np.zeros(2), b)
+    assert w1 == pytest.approx([1.0, 1.0])               # both now have a neighbour at distance 0
+
+
+# ---------------------------------------------------------------- adaptation
+def _tiny_cfg(*extra):
+    return escape.case_config(2, ["--generations", "4", "--horizon", "12", *extra])
+
+
+def test_evolve_constant_sigma_fn_is_bit_identical_and_a_varying_one_is_not():
+    env = run.env_factory("2", 12)
+    theta = nes.init_theta(2, 2, np.random.default_rng(0))
+    with nes.Evaluator(env, workers=1) as ev:
+        base = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, 0.05, 4, (1, 2, 3))
+        same = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, 0.05, 4, (1, 2, 3), sigma_fn=lambda g: 0.05)
+        other = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, 0.05, 4, (1, 2, 3), sigma_fn=lambda g: 0.2)
+    assert np.array_equal(base[0], same[0]) and base[1] == same[1]
+    assert not np.array_equal(base[0], other[0])
+
+
+@pytest.mark.parametrize("metric", ["ca", "n", "mix"])
+def test_adapt_without_remedy_is_run_adapt_bit_for_bit(metric):
+    cfg = _tiny_cfg()
+    cfg.tasks = [np.array([0.5, 0.5]), np.array([0.02, -0.05])]
+    rng = np.random.default_rng(1)
+    theta, b_star = nes.init_theta(2, 2, rng), rng.uniform(-0.5, 0.5, (12, 2))
+    with nes.Evaluator(run.env_factory("2", 12), workers=1) as ev:
+        _, returns, _, _ = run.adapt(cfg, ev, metric, theta, b_star, 1, lambda *a: None)
+        out = escape.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1))
+        for remedy in ("sigma", "newref", "knn"):       # each remedy runs and records its telemetry
+            other = escape.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1), remedy)
+            assert len(other["returns"]) == len(other["spread"]) == len(other["sigma"]) == 4
+    assert out["returns"] == returns and out["stopped_early"] is False
+    assert len(out["spread"]) == 4 and out["sigma"] == [cfg.sigma] * 4
+
+
+def test_stop_on_escape_ends_the_run_at_the_escape():
+    cfg = _tiny_cfg()
+    theta = nes.init_theta(2, 2, np.random.default_rng(2))
+    with nes.Evaluator(run.env_factory("2", 12), workers=1) as ev:
+        out = escape.adapt(cfg, ev, "n", theta, np.zeros((12, 2)), np.zeros(2), (0, 1, 1),
+                           stop_on_escape=True, level=-1e9)      # every return is above -1e9
+    assert out["stopped_early"] and out["returns"] and len(out["returns"]) == 1
+    assert out["escape_generation"] == 1
+
+
+def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
+    theta_file = tmp_path / "theta.npz"
+    np.savez(theta_file, theta=nes.init_theta(2, 2, np.random.default_rng(3)), b_star=np.zeros((8, 2)))
+    out = tmp_path / "map"
+    cmd = [sys.executable, "escape.py", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
+           "--methods", "ca,n", "--out", str(out), "--generations", "2", "--horizon", "8", "--quiet", "--full"]
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    cells = sorted(glob.glob(str(out / "cell*_seed0.json")))
+    assert len(cells) == 8 and (out / "escape_map.png").stat().st_size > 1000
+    r = json.load(open(out / "cell1_0_n_seed0.json"))
+    assert r["square"] == [0.1, -0.1] and len(r["returns"]) == 2 and r["theta"] == "theta.npz"
+    stamps = [os.path.getmtime(c) for c in cells]
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
+    k = sum(json.load(open(c))["escape_generation"] is not None for c in cells if "_ca_" in c)
+    assert f"| CA | {k}/4 |" in escape.summary([str(out)])
