@@ -27,6 +27,7 @@ import sys
 
 import numpy as np
 
+from escape import wilson_interval
 from run import METHOD_NAMES, PAPER, case_name
 
 
@@ -91,8 +92,17 @@ def collect(directory):
     return cells
 
 
+def escape_note(results, case, metric):
+    """', k/n escaped' for a Case II cell (runs whose return passed ESCAPED), else ''."""
+    if case != "2":
+        return ""
+    k, n = escapes(results, metric)
+    return f", {k}/{n} escaped"
+
+
 def markdown(directories):
     columns = [(d, collect(d)) for d in directories]
+    loaded = {d: load(d) for d, cells in columns if any(c == "2" for c, _ in cells)}
     head, rule, rows = ["method"], ["---"], []
     for d, cells in columns:
         for case in sorted({c for c, _ in cells}):
@@ -103,7 +113,8 @@ def markdown(directories):
         for d, cells in columns:
             for case in sorted({c for c, _ in cells}):
                 xs = cells.get((case, metric))
-                row.append(f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)})" if xs else "")
+                row.append(f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)}"
+                           f"{escape_note(loaded.get(d), case, metric)})" if xs else "")
                 row.append(f"{PAPER.get(case, {}).get(metric, float('nan')):.2f}")
         if any(row[1:]):
             rows.append(row)
@@ -232,7 +243,10 @@ def paper_table(n, where):
         for tag in columns:
             xs, count = cells[tag][m]
             means = {k: np.mean(v[0]) for k, v in cells[tag].items() if v[0]}
-            row += [_cell(xs, count, bool(xs) and means[m] == max(means.values())),
+            cell = _cell(xs, count, bool(xs) and means[m] == max(means.values()))
+            if xs and tag == "2":
+                cell = cell[:-1] + escape_note(results[tag], tag, m) + ")"
+            row += [cell,
                     f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}"]
         lines.append("| " + " | ".join(row) + " |")
     for tag in columns:
@@ -326,12 +340,16 @@ def claims(where, runtime=None):
                 f"(Mix {ms['mix']:.2f}; the best: {METHOD_NAMES[best]} {ms[best]:.2f})")
     if "2" in res:
         rates = {m: escapes(res["2"], m) for m in ("n", "mix", "ca", "qu", "fs") if m in mean["2"]}
-        novel = [rates[m][0] / rates[m][1] for m in ("n", "mix") if m in rates]
-        plain = [rates[m][0] / rates[m][1] for m in ("ca", "qu", "fs") if m in rates]
+        ci = {m: wilson_interval(*rates[m]) for m in rates}
+        novel = [ci[m][0] for m in ("n", "mix") if m in rates]
+        plain = [ci[m][1] for m in ("ca", "qu", "fs") if m in rates]
         if novel and plain:
-            say(min(novel) >= 0.5 and min(novel) > max(plain),
+            say(min(novel) > max(plain),
                 "Case 2: the novelty variants escape the square, CA / -Qu / FS do not (runs whose "
-                f"return passed {ESCAPED:g}: " + ", ".join(f"{METHOD_NAMES[m]} {a}/{n}" for m, (a, n) in rates.items()) + ")")
+                f"return passed {ESCAPED:g}, Wilson 95% interval; held if every novelty variant's "
+                "interval lies above every other's: " + ", ".join(
+                    f"{METHOD_NAMES[m]} {a}/{n} [{ci[m][0]:.2f}, {ci[m][1]:.2f}]"
+                    for m, (a, n) in rates.items()) + ")")
     for tag, ms in mean.items():
         if tag in ("1", *ROBOTS) and all(m in ms for m in ("fs", "ca", "qu", "mix")):
             close = abs(ms["qu"] - ms["mix"]) <= 2 * max(se[tag]["qu"], se[tag]["mix"])

@@ -48,9 +48,9 @@ def test_bootstrap_band_hand_computed():
     assert hi[0] - mean[0] == pytest.approx(half, rel=0.1) and mean[0] - lo[0] == pytest.approx(half, rel=0.1)
 
 
-def _result(path, metric, env_seed, seed, returns):
-    with open(path / f"case1_{metric}_change1_seed{seed}.json", "w") as fh:
-        json.dump(dict(case="1", metric=metric, seed=seed, change=1, returns=returns,
+def _result(path, metric, env_seed, seed, returns, case="1"):
+    with open(path / f"case{case}_{metric}_change1_seed{seed}.json", "w") as fh:
+        json.dump(dict(case=case, metric=metric, seed=seed, change=1, returns=returns,
                        average_return=float(np.mean(returns)), final_return=returns[-1],
                        config=dict(env_seed=env_seed)), fh)
 
@@ -90,13 +90,21 @@ def test_claims_held_or_not_on_hand_made_results(tmp_path):
     for run in range(3):
         for metric, avg in [("fs", -40.0), ("ca", -30.0), ("qu", -11.0), ("mix", -10.0)]:
             _result(d1, metric, run, run, [avg + run, avg + run])
-        for metric, escaped in [("n", True), ("mix", run > 0), ("ca", False), ("qu", False), ("fs", False)]:
-            _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0])
+    for run in range(10):      # N escapes 10/10, Mix 8/10, the others never
+        for metric, escaped in [("n", True), ("mix", run > 1), ("ca", False), ("qu", False), ("fs", False)]:
+            _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
     text = tables.claims({"1": str(d1), "2": str(d2)})
     assert "- HELD: Case 1: IW-IES-Mix has the best" in text
     assert "- HELD: Case 1: -Qu close to -Mix" in text
     assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text      # N averages higher
-    assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 2/3" in text
+    # Wilson 95%: 8/10 is [0.49, 0.94], 0/10 is [0, 0.28]: apart, so held
+    assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 8/10 [0.49, 0.94]" in text
+    assert "CA 0/10 [0.00, 0.28]" in text
+    assert "0/10 escaped)" in tables.markdown([str(d2)]) and "8/10 escaped)" in tables.markdown([str(d2)])
+    for run in range(10, 12):  # CA escapes twice: 2/12 is [0.05, 0.45], above Mix's 8/12 low (0.39)
+        for metric, escaped in [("n", True), ("mix", False), ("ca", True), ("qu", False), ("fs", False)]:
+            _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
+    assert "- NOT HELD: Case 2: the novelty variants escape" in tables.claims({"2": str(d2)})
     _result(d1, "fs", 9, 9, [20.0, 20.0])                               # FS now beats CA
     assert "- NOT HELD: Case 1: -Qu close to -Mix" in tables.claims({"1": str(d1)})
 
