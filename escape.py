@@ -150,6 +150,18 @@ class RecordingEvaluator:
         return r, b_theta, f, b
 
 
+def start_preactivation(theta, obs):
+    """The last layer's input to tanh (the policy's action before tanh and the bound) at
+    observation `obs`: |value| >~ 3 means tanh is saturated there, and a perturbation of
+    sigma hardly moves the action."""
+    layers = nes.unflatten(theta, 2, 2)
+    x = np.asarray(obs, dtype=float)
+    for W, b in layers[:-1]:
+        x = np.maximum(x @ W + b, 0.0)
+    W, b = layers[-1]
+    return (x @ W + b).tolist()
+
+
 def remedy_weight_fn(metric, b_star, schedule, remedy, b_new=None, evaluator=None, k=10):
     """The weight_fn(g, f, b) of `metric` ('n' or 'mix'; 'ca', 'fs': None) with the
     remedy's novelty.  'none' and 'sigma': weights.make_weight_fn unchanged; 'newref'
@@ -191,7 +203,8 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="no
 
     Returns a dict: returns (per generation), escape_generation, stopped_early, spread
     (weights.behaviour_spread per generation), sigma (per generation), first_move_sd
-    (standard deviation over the population of the first move's x and y)."""
+    (standard deviation over the population of the first move's x and y), start_preact
+    (start_preactivation of theta at the start, per generation; navigation only)."""
     if metric == "fs":
         env = evaluator.env
         theta_star = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
@@ -204,7 +217,11 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="no
     rec = RecordingEvaluator(evaluator)
     weight_fn = remedy_weight_fn(metric, b_star, run.Schedule(cfg), remedy, b_new, rec)
     restorer = DiversityRestorer(cfg.sigma) if "sigma" in remedy.split("+") else None
-    out = dict(returns=[], spread=[], sigma=[], first_move_sd=[])
+    out = dict(returns=[], spread=[], sigma=[], first_move_sd=[], start_preact=[])
+    start = evaluator.env.reset(seed=0)[0]
+
+    def monitor(g, info):
+        out["start_preact"].append(start_preactivation(info["theta"], start))
 
     def weighted(g, f, b):
         out["spread"].append(weights.behaviour_spread(b))
@@ -222,7 +239,7 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="no
 
     try:
         nes.evolve(rec, theta_star, task, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, seed_key,
-                   weight_fn=weighted, progress=progress, fitness=cfg.fitness,
+                   weight_fn=weighted, progress=progress, fitness=cfg.fitness, monitor=monitor,
                    sigma_fn=None if restorer is None else restorer.sigma)
         out["stopped_early"] = False
     except _Escaped:

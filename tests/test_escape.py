@@ -140,7 +140,7 @@ def test_adapt_without_remedy_is_run_adapt_bit_for_bit(metric):
         out = escape.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1))
         for remedy in ("sigma", "newref", "knn"):       # each remedy runs and records its telemetry
             other = escape.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1), remedy)
-            assert len(other["returns"]) == len(other["spread"]) == len(other["sigma"]) == 4
+            assert len(other["returns"]) == len(other["spread"]) == len(other["sigma"]) == len(other["start_preact"]) == 4
     assert out["returns"] == returns and out["stopped_early"] is False
     assert len(out["spread"]) == 4 and out["sigma"] == [cfg.sigma] * 4
 
