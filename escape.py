@@ -6,6 +6,7 @@
     python escape.py map   --theta seed:0 --grid 5 --seeds 1 --methods ca,n,mix --out results/escape/map
     python escape.py cases --case 1 --seeds 0-9 --methods n,mix --remedy sigma --out results/escape/case1/sigma
     python escape.py summary results/escape/draws/*                        # k/n escapes, Wilson 95%
+    python escape.py mechanism results/escape/draws/seed0/n                # the trap, run by run
 
 Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
 centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
@@ -24,8 +25,9 @@ Remedies (beyond the paper; each an option, none changes run.py's defaults), --r
   knn     NS-ES novelty: mean distance to the k = 10 nearest of an archive holding b* and
           the unperturbed theta's behaviour of every past generation (weights.knn_novelty);
   sigma   the paper's novelty, and while the population's behaviours coincide
-          (weights.behaviour_spread < COLLAPSED) sigma doubles each generation (up to
-          8 sigma), halving back towards sigma once they differ (DiversityRestorer);
+          (the spread of some behaviour feature, weights.feature_spread, < COLLAPSED) sigma
+          doubles each generation (up to 16 sigma), halving back towards sigma once they
+          differ (DiversityRestorer);
   sigma+newref  both.
 Every result is one JSON file, written as soon as its run ends; existing files are skipped,
 so every command resumes.  --stop-on-escape (draws and map; on by default there) ends a
@@ -45,7 +47,7 @@ import run
 import weights
 
 ESCAPE_LEVEL = -50.0
-COLLAPSED = 2e-3          # behaviour spread (mean distance to the mean trace) below which behaviours "coincide"
+COLLAPSED = 1e-3          # feature spread (weights.feature_spread) below which behaviours "coincide" in that feature
 REMEDIES = ("none", "newref", "knn", "sigma", "sigma+newref")
 
 
@@ -120,17 +122,20 @@ def load_theta(spec, cache, log=lambda *a: None):
 class DiversityRestorer:
     """Raise sigma while the population's behaviours coincide, then return to sigma.
 
-    observe(b) after each generation: when weights.behaviour_spread(b) < threshold the
-    level k rises by one (at most k_max), else falls by one (at least 0); sigma(g) =
-    sigma0 * 2^k.  A per-generation sigma for nes.evolve(sigma_fn=...): eq. (13) divides
+    observe(b) after each generation: when the smallest weights.feature_spread(b) is below
+    threshold (the instances coincide in some feature of their behaviour) the level k
+    rises by one (at most k_max), else falls by one (at least 0); sigma(g) = sigma0 * 2^k.
+    In Case II's trap only y coincides (every instance stops at y = -0.4; x still differs
+    by 2-3 cm), so a detector on whole traces (weights.behaviour_spread) would not fire;
+    tanh's input for y is about 4.4 there, and only sigma >= 0.4 moves the first step's y.  A per-generation sigma for nes.evolve(sigma_fn=...): eq. (13) divides
     by the sigma that drew the perturbations, so each step stays an unbiased estimate of
     the gradient of the (wider) Gaussian smoothing."""
 
-    def __init__(self, sigma0, threshold=COLLAPSED, k_max=3):
+    def __init__(self, sigma0, threshold=COLLAPSED, k_max=4):
         self.sigma0, self.threshold, self.k_max, self.k = sigma0, threshold, k_max, 0
 
     def observe(self, b):
-        collapsed = weights.behaviour_spread(b) < self.threshold
+        collapsed = weights.feature_spread(b).min() < self.threshold
         self.k = min(self.k + 1, self.k_max) if collapsed else max(self.k - 1, 0)
 
     def sigma(self, g):
@@ -217,7 +222,7 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="no
     rec = RecordingEvaluator(evaluator)
     weight_fn = remedy_weight_fn(metric, b_star, run.Schedule(cfg), remedy, b_new, rec)
     restorer = DiversityRestorer(cfg.sigma) if "sigma" in remedy.split("+") else None
-    out = dict(returns=[], spread=[], sigma=[], first_move_sd=[], start_preact=[])
+    out = dict(returns=[], spread=[], feature_spread=[], sigma=[], first_move_sd=[], start_preact=[])
     start = evaluator.env.reset(seed=0)[0]
 
     def monitor(g, info):
@@ -225,6 +230,7 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="no
 
     def weighted(g, f, b):
         out["spread"].append(weights.behaviour_spread(b))
+        out["feature_spread"].append(weights.feature_spread(b).tolist())
         out["sigma"].append(cfg.sigma if restorer is None else restorer.sigma(g))
         out["first_move_sd"].append(np.std(b[:, 1] - b[:, 0], axis=0).tolist())
         w = np.ones(len(f)) if weight_fn is None else weight_fn(g, f, b)
@@ -429,6 +435,32 @@ def summary(directories, level=ESCAPE_LEVEL):
     return "\n".join(lines)
 
 
+def mechanism(directory):
+    """Markdown, one line per Case II run of `directory`: the square, whether theta*
+    freezes after its first step there, the escape generation, the population's behaviour
+    spread (weights.behaviour_spread) at generations 1, 50, 100 and 300 and the first
+    generation it fell below COLLAPSED, the spread of the first move in y at 1 and 100,
+    and the last layer's pre-activation (y) at the start at generations 1 and 100."""
+    def at(xs, g):
+        return xs[g - 1] if len(xs) >= g else None
+
+    def fmt(x, spec=".4f"):
+        return "-" if x is None else format(x, spec)
+    lines = ["| file | square | trapped | escape gen | spread g1 / 50 / 100 / 300 | first gen collapsed "
+             "| first-move sd y g1 / 100 | pre-act y g1 / 100 |", "| --- |" + " ---: |" * 7]
+    for p in sorted(glob.glob(os.path.join(directory, "*.json"))):
+        r = json.load(open(p))
+        if "spread" not in r:
+            continue
+        sp, fm, pa = r["spread"], [v[1] for v in r["first_move_sd"]], [v[1] for v in r.get("start_preact", [])]
+        low = next((g + 1 for g, x in enumerate(sp) if x < COLLAPSED), None)
+        lines.append(f"| {os.path.basename(p)} | ({r['square'][0]:.3f}, {r['square'][1]:.3f}) | "
+                     f"{'yes' if r['theta_star_trapped'] else 'no'} | {r['escape_generation'] or '-'} | "
+                     + " / ".join(fmt(at(sp, g)) for g in (1, 50, 100, 300)) + f" | {low or '-'} | "
+                     f"{fmt(at(fm, 1))} / {fmt(at(fm, 100))} | {fmt(at(pa, 1), '.2f')} / {fmt(at(pa, 100), '.2f')} |")
+    return "\n".join(lines)
+
+
 def seed_list(text):
     """'0-9' -> [0, ..., 9]; '0,3,5' -> [0, 3, 5]."""
     out = []
@@ -440,7 +472,7 @@ def seed_list(text):
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary"])
+    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism"])
     p.add_argument("dirs", nargs="*", help="summary: results directories")
     p.add_argument("--theta", default="seed:0", help="seed:S (ours) or an .npz path (theta (d,), b_star (H, 2))")
     p.add_argument("--label", default=None, help="how results files name the theta* (default: "
@@ -472,8 +504,8 @@ def parse(argv):
 
 def main(argv=None):
     a = parse(sys.argv[1:] if argv is None else argv)
-    if a.command == "summary":
-        print(summary(a.dirs))
+    if a.command in ("summary", "mechanism"):
+        print(summary(a.dirs) if a.command == "summary" else "\n\n".join(mechanism(d) for d in a.dirs))
         return 0
     {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases}[a.command](a)
     return 0

@@ -173,6 +173,16 @@ def behaviour_spread(b, distance=nav_distance):
     return float(np.mean(distance(b, b.mean(axis=0))))
 
 
+def feature_spread(b):
+    """The population's spread per behaviour feature: for each feature (x and y of a
+    navigation trace; the offset of a locomotion one) the standard deviation over the m
+    instances, averaged over the H steps.  b (m, H, F) -> (F,); b (m, H) -> (1,).
+    A feature whose spread is ~0 is one in which every instance did the same thing (in
+    Case II's first-step trap: y, every instance stopped at the same height)."""
+    sd = np.asarray(b, dtype=float).std(axis=0)          # (H, F) or (H,)
+    return sd.reshape(sd.shape[0], -1).mean(axis=0)
+
+
 def knn_novelty(b, archive, k=10, distance=nav_distance):
     """Novelty as in NS-ES (Conti et al. 2018): the mean distance from each behaviour to
     its k nearest neighbours in an archive of past behaviours (eq. (14)'s distance, here

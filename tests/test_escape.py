@@ -84,17 +84,29 @@ def test_knn_novelty_on_a_hand_made_archive():
     assert np.allclose(weights.knn_novelty(b, archive[:1], k=10), weights.novelty(b, archive[0]))
 
 
+def test_feature_spread_on_hand_made_populations():
+    b = np.zeros((4, 3, 2))
+    b[::2, :, 0] = 0.2                                  # x: half at 0, half at 0.2 -> sd 0.1; y: all 0
+    assert np.allclose(weights.feature_spread(b), [0.1, 0.0])
+    b[:2, 2, 1] = 0.3                                   # y differs at one step of three: sd 0.15 there
+    assert np.allclose(weights.feature_spread(b), [0.1, 0.05])
+    assert np.allclose(weights.feature_spread(np.array([[0.0, 0.0], [2.0, 4.0]])), [1.5])   # (m, H) offsets
+
+
 def test_diversity_restorer_doubles_while_collapsed_and_halves_back():
     r = escape.DiversityRestorer(0.05, threshold=1e-3, k_max=3)
-    same, apart = np.zeros((4, 3, 2)), np.zeros((4, 3, 2))
-    apart[::2, :, 0] = 0.1
+    trap, apart = np.zeros((4, 3, 2)), np.zeros((4, 3, 2))
+    trap[::2, :, 0] = 0.03                              # x differs, y coincides: collapsed in y
+    apart[::2, :, :] = 0.1                              # both features differ
+    assert weights.behaviour_spread(trap) > 1e-3        # whole traces do not coincide
     assert r.sigma(0) == 0.05
-    for want in (0.1, 0.2, 0.4, 0.4):                   # doubles, capped at 8 sigma
-        r.observe(same)
+    for want in (0.1, 0.2, 0.4, 0.4):                   # doubles, capped at 2^k_max sigma
+        r.observe(trap)
         assert r.sigma(1) == pytest.approx(want)
     for want in (0.2, 0.1, 0.05, 0.05):                 # behaviours differ: halves, floor sigma
         r.observe(apart)
         assert r.sigma(1) == pytest.approx(want)
+    assert escape.DiversityRestorer(0.05).k_max == 4
 
 
 def test_knn_weight_fn_archive_grows_with_theta_behaviours():
