@@ -378,7 +378,32 @@ def cmd_trap(a):
                    b_star_freeze_step=freeze_step(b_star))
     os.makedirs(a.out, exist_ok=True)
     run.write_json(os.path.join(a.out, "trap.json"), summary)
+    draw_freeze(os.path.join(a.out, "freeze.png"), theta, paper_squares(30, a.draw_seed), a.label)
     print(json.dumps(summary))
+
+
+def draw_freeze(path, theta, marks, label, fine=81):
+    """freeze.png: theta*'s freeze step (how many steps it moves before a refused move
+    stops it for good) for every square centre of a fine grid on [-0.1, 0.1]^2, the 30
+    draws of `draws` marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    xs = np.linspace(-0.1, 0.1, fine)
+    steps = np.array([[trapped(theta, np.array([x, y]))[1] for x in xs] for y in xs])
+    fig, ax = plt.subplots(figsize=(4.6, 3.8))
+    im = ax.imshow(steps, origin="lower", extent=[-0.1, 0.1, -0.1, 0.1], cmap="magma",
+                   vmin=0, vmax=max(3, steps.max()))
+    ax.contour(xs, xs, (steps <= 1).astype(float), levels=[0.5], colors="cyan", linewidths=1.2)
+    ax.plot(marks[:, 0], marks[:, 1], "w+", ms=6, label="the 30 draws")
+    fig.colorbar(im, ax=ax, label="steps before theta* freezes")
+    ax.set(xlabel="square centre x", ylabel="square centre y",
+           title=f"theta* ({label}): freeze step (cyan: first-step trap)")
+    ax.title.set_fontsize(8)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def cmd_cases(a):
