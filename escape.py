@@ -463,26 +463,32 @@ def summary(directories, level=ESCAPE_LEVEL):
 def mechanism(directory):
     """Markdown, one line per Case II run of `directory`: the square, whether theta*
     freezes after its first step there, the escape generation, the population's behaviour
-    spread (weights.behaviour_spread) at generations 1, 50, 100 and 300 and the first
-    generation it fell below COLLAPSED, the spread of the first move in y at 1 and 100,
-    and the last layer's pre-activation (y) at the start at generations 1 and 100."""
+    spread (weights.behaviour_spread) at generations 1, 50, 100 and 300, the first
+    generation some feature's spread (weights.feature_spread; older files: the first
+    move's y) fell below COLLAPSED, the spread of the first move in y at 1 and 100, and
+    the last layer's pre-activation (y) at the start at generations 1, 100 and the last."""
     def at(xs, g):
         return xs[g - 1] if len(xs) >= g else None
 
     def fmt(x, spec=".4f"):
         return "-" if x is None else format(x, spec)
-    lines = ["| file | square | trapped | escape gen | spread g1 / 50 / 100 / 300 | first gen collapsed "
-             "| first-move sd y g1 / 100 | pre-act y g1 / 100 |", "| --- |" + " ---: |" * 7]
+    lines = ["| file | square | trapped | escape gen | lowest return (gen) | spread g1 / 50 / 100 / 300 "
+             "| first gen collapsed | first-move sd y g1 / 100 | pre-act y g1 / 100 / last |",
+             "| --- |" + " ---: |" * 8]
     for p in sorted(glob.glob(os.path.join(directory, "*.json"))):
         r = json.load(open(p))
         if "spread" not in r:
             continue
         sp, fm, pa = r["spread"], [v[1] for v in r["first_move_sd"]], [v[1] for v in r.get("start_preact", [])]
-        low = next((g + 1 for g, x in enumerate(sp) if x < COLLAPSED), None)
+        low = next((g + 1 for g, x in enumerate(r["feature_spread"]) if min(x) < COLLAPSED), None) \
+            if "feature_spread" in r else next((g + 1 for g, x in enumerate(fm) if x < COLLAPSED), None)
+        worst = int(np.argmin(r["returns"]))
         lines.append(f"| {os.path.basename(p)} | ({r['square'][0]:.3f}, {r['square'][1]:.3f}) | "
                      f"{'yes' if r['theta_star_trapped'] else 'no'} | {r['escape_generation'] or '-'} | "
+                     f"{r['returns'][worst]:.1f} ({worst + 1}) | "
                      + " / ".join(fmt(at(sp, g)) for g in (1, 50, 100, 300)) + f" | {low or '-'} | "
-                     f"{fmt(at(fm, 1))} / {fmt(at(fm, 100))} | {fmt(at(pa, 1), '.2f')} / {fmt(at(pa, 100), '.2f')} |")
+                     f"{fmt(at(fm, 1))} / {fmt(at(fm, 100))} | {fmt(at(pa, 1), '.2f')} / {fmt(at(pa, 100), '.2f')} / "
+                     f"{fmt(pa[-1] if pa else None, '.2f')} |")
     return "\n".join(lines)
 
 
