@@ -262,9 +262,23 @@ def case_config(case, extra=()):
     return cfg
 
 
+def _rounded(x):
+    """Floats to 6 significant digits (the telemetry keeps its shape, the file shrinks)."""
+    if isinstance(x, float):
+        return float(f"{x:.6g}")
+    if isinstance(x, list):
+        return [_rounded(v) for v in x]
+    return x
+
+
 def save(path, record):
+    """Atomically, as one compact line of JSON; returns keep full precision."""
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    run.write_json(path, record)
+    record = {k: v if k == "returns" else _rounded(v) for k, v in record.items()}
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as fh:
+        json.dump(record, fh, separators=(",", ":"))
+    os.replace(tmp, path)
 
 
 def run_case2(path, cfg, evaluator, metric, theta, b_star, square, seed_key, remedy, stop, meta):
