@@ -22,9 +22,9 @@ $E draws --theta seed:0 --n 30 --methods n --remedy newref --out $D/draws/seed0/
 cases none
 cases sigma --remedy sigma
 cases newref --remedy newref
-$E map --theta seed:0 --grid 5 --seeds 0 --methods n,mix --out $D/map/seed0
 $E draws --theta seed:0 --n 30 --methods n --decay-n 0.16667 --out $D/draws/seed0/n-window166
 cases window166 --decay-n 0.16667
+$E map --theta seed:0 --grid 5 --seeds 0 --methods n,mix --out $D/map/seed0
 $E draws --theta seed:0 --n 30 --methods n --remedy knn --out $D/draws/seed0/n-knn
 cases knn --remedy knn
 [ -n "$A" ] && $E draws --theta "$A" --label authors --squares-from "$A" --methods n,ca \
