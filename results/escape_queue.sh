@@ -14,8 +14,8 @@ cases() {   # cases REMEDY-OR-LABEL [escape.py flags]: Case I (run.py seeds 0-9)
   $E cases --case 1 --seeds 0-9 --methods n,mix --out $D/case1/$name --quiet "$@"
   $E cases --case 3 --seeds 0-4 --methods n,mix --out $D/case3/$name --quiet "$@"
 }
-$E trap --theta seed:0 --n 2000 --out $D/trap/seed0 --quiet
-[ -n "$A" ] && $E trap --theta "$A" --label authors --n 2000 --out $D/trap/authors --quiet
+[ -f $D/trap/seed0/trap.json ] || $E trap --theta seed:0 --n 2000 --out $D/trap/seed0 --quiet
+[ -n "$A" ] && [ ! -f $D/trap/authors/trap.json ] && $E trap --theta "$A" --label authors --n 2000 --out $D/trap/authors --quiet
 $E draws --theta seed:0 --n 30 --methods n --out $D/draws/seed0/n
 $E draws --theta seed:0 --n 30 --methods n --remedy sigma --out $D/draws/seed0/n-sigma
 $E draws --theta seed:0 --n 30 --methods n --remedy newref --out $D/draws/seed0/n-newref
@@ -24,12 +24,14 @@ cases sigma --remedy sigma
 cases newref --remedy newref
 $E draws --theta seed:0 --n 30 --methods n --decay-n 0.16667 --out $D/draws/seed0/n-window166
 cases window166 --decay-n 0.16667
-$E map --theta seed:0 --grid 5 --seeds 0 --methods n,mix --out $D/map/seed0
-$E draws --theta seed:0 --n 30 --methods n --remedy knn --out $D/draws/seed0/n-knn
-cases knn --remedy knn
+$E draws --theta seed:0 --n 30 --methods mix --remedy newref --out $D/draws/seed0/mix-newref
+$E map --theta seed:0 --grid 4 --seeds 0 --methods ca,n,mix --out $D/map/seed0
 [ -n "$A" ] && $E draws --theta "$A" --label authors --squares-from "$A" --methods n,ca \
   --generations 500 --out $D/rows/authors
+$E draws --theta seed:0 --n 30 --methods n --remedy knn --out $D/draws/seed0/n-knn
+cases knn --remedy knn
+$E draws --theta seed:0 --n 30 --methods mix --out $D/draws/seed0/mix
+$E map --theta seed:0 --grid 4 --seeds 0 --methods n --remedy newref --out $D/map/seed0-newref
 $E draws --theta seed:0 --n 30 --methods ca --out $D/draws/seed0/ca
-$E map --theta seed:0 --grid 5 --seeds 0 --methods n,mix,ca --out $D/map/seed0
-[ -n "$A" ] && $E draws --theta "$A" --label authors --n 30 --methods n --out $D/draws/authors/n
+[ -n "$A" ] && $E draws --theta "$A" --label authors --n 30 --methods n --remedy newref --out $D/draws/authors/n-newref
 echo queue done
