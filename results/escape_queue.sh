@@ -25,6 +25,8 @@ cases newref --remedy newref
 $E draws --theta seed:0 --n 30 --methods n --decay-n 0.16667 --out $D/draws/seed0/n-window166
 cases window166 --decay-n 0.16667
 $E draws --theta seed:0 --n 30 --methods mix --remedy newref --out $D/draws/seed0/mix-newref
+$E draws --theta seed:0 --n 30 --methods n --remedy sigma+newref --out $D/draws/seed0/n-sigma+newref
+cases sigma+newref --remedy sigma+newref
 $E map --theta seed:0 --grid 4 --seeds 0 --methods ca,n,mix --out $D/map/seed0
 [ -n "$A" ] && $E draws --theta "$A" --label authors --squares-from "$A" --methods n,ca \
   --generations 500 --out $D/rows/authors
