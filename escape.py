@@ -7,6 +7,7 @@
     python escape.py cases --case 1 --seeds 0-9 --methods n,mix --remedy sigma --out results/escape/case1/sigma
     python escape.py summary results/escape/draws/*                        # k/n escapes, Wilson 95%
     python escape.py mechanism results/escape/draws/seed0/n                # the trap, run by run
+    python escape.py paired results/escape/case1/none results/escape/case1/sigma   # same seeds, paired
 
 Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
 centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
@@ -474,6 +475,32 @@ def summary(directories, level=ESCAPE_LEVEL):
     return "\n".join(lines)
 
 
+def paired(base, directories):
+    """Markdown: for `cases` results, each directory against `base` (the same run.py seeds
+    and methods): the two means, the base's standard error, the mean paired difference
+    and its standard error, and whether the variant lost more than one base standard error."""
+    def load_avgs(d):
+        return {(r["metric"], r["seed"]): r["average_return"]
+                for r in (json.load(open(p)) for p in glob.glob(os.path.join(d, "case*_seed*.json")))}
+    ref = load_avgs(base)
+    lines = [f"| results | method | n | mean (base {base}) | mean | paired difference | lost > 1 se |",
+             "| --- | --- | ---: | ---: | ---: | ---: | --- |"]
+    for d in directories:
+        got = load_avgs(d)
+        for m in run.METHOD_NAMES:
+            keys = sorted(k for k in got if k[0] == m and k in ref)
+            if not keys:
+                continue
+            a, b = np.array([ref[k] for k in keys]), np.array([got[k] for k in keys])
+            se = a.std(ddof=1) / np.sqrt(len(a)) if len(a) > 1 else float("nan")
+            diff = b - a
+            dse = diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else float("nan")
+            lines.append(f"| {d} | {run.METHOD_NAMES[m]} | {len(keys)} | {a.mean():.2f} +- {se:.2f} | "
+                         f"{b.mean():.2f} | {diff.mean():+.2f} +- {dse:.2f} | "
+                         f"{'yes' if a.mean() - b.mean() > se else 'no'} |")
+    return "\n".join(lines)
+
+
 def mechanism(directory):
     """Markdown, one line per Case II run of `directory`: the square, whether theta*
     freezes after its first step there, the escape generation, the population's behaviour
@@ -517,7 +544,7 @@ def seed_list(text):
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism"])
+    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism", "paired"])
     p.add_argument("dirs", nargs="*", help="summary: results directories")
     p.add_argument("--theta", default="seed:0", help="seed:S (ours) or an .npz path (theta (d,), b_star (H, 2))")
     p.add_argument("--label", default=None, help="how results files name the theta* (default: "
@@ -549,6 +576,9 @@ def parse(argv):
 
 def main(argv=None):
     a = parse(sys.argv[1:] if argv is None else argv)
+    if a.command == "paired":                 # paired BASE DIR...
+        print(paired(a.dirs[0], a.dirs[1:]))
+        return 0
     if a.command in ("summary", "mechanism"):
         print(summary(a.dirs) if a.command == "summary" else "\n\n".join(mechanism(d) for d in a.dirs))
         return 0

@@ -184,3 +184,27 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     assert p.returncode == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
     k = sum(json.load(open(c))["escape_generation"] is not None for c in cells if "_ca_" in c)
     assert f"| CA | {k}/4 |" in escape.summary([str(out)])
+
+
+def test_newref_weights_measure_novelty_from_the_new_reference():
+    class Sched:
+        rho_n, rho_q, schedule, decay_n, decay_q, delta_rho_n, delta_rho_q = 0.01, 20.0, "authors", 10, 10, 0, 0
+        mixing, distance = "product", "mean"
+
+    b_star, b_new = np.zeros((3, 2)), np.full((3, 2), 0.5)     # old trace at 0, theta*'s new one at 0.5
+    b = np.stack([np.zeros((3, 2)), np.full((3, 2), 0.5)])     # instance 0 as b*, instance 1 as theta* now
+    old = escape.remedy_weight_fn("n", b_star, Sched(), "none")(0, np.zeros(2), b)
+    new = escape.remedy_weight_fn("n", b_star, Sched(), "newref", b_new=b_new)(0, np.zeros(2), b)
+    assert old[1] > old[0] and new[0] > new[1]                 # the reference decides who is novel
+    assert np.allclose(new, weights.novelty_weights(weights.novelty(b, b_new), 0.01))
+
+
+def test_paired_compares_the_same_seeds(tmp_path):
+    for name, avgs in [("base", [-10.0, -20.0, -30.0]), ("var", [-11.0, -20.0, -35.0])]:
+        (tmp_path / name).mkdir()
+        for seed, avg in enumerate(avgs):
+            json.dump(dict(metric="n", seed=seed, average_return=avg),
+                      open(tmp_path / name / f"case1_n_seed{seed}.json", "w"))
+    line = escape.paired(str(tmp_path / "base"), [str(tmp_path / "var")]).splitlines()[-1]
+    # base -20 +- 5.77 (sd 10 / sqrt 3); differences -1, 0, -5: mean -2, se sd(7) / sqrt(3) = 1.53
+    assert "| 3 | -20.00 +- 5.77 | -22.00 | -2.00 +- 1.53 | no |" in line
