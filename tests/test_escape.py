@@ -206,5 +206,5 @@ def test_paired_compares_the_same_seeds(tmp_path):
             json.dump(dict(metric="n", seed=seed, average_return=avg),
                       open(tmp_path / name / f"case1_n_seed{seed}.json", "w"))
     line = escape.paired(str(tmp_path / "base"), [str(tmp_path / "var")]).splitlines()[-1]
-    # base -20 +- 5.77 (sd 10 / sqrt 3); differences -1, 0, -5: mean -2, se sd(7) / sqrt(3) = 1.53
+    # base -20 +- 5.77 (sd 10 / sqrt 3); differences -1, 0, -5: mean -2, se = sd(-1, 0, -5) / sqrt(3) = 1.53
     assert "| 3 | -20.00 +- 5.77 | -22.00 | -2.00 +- 1.53 | no |" in line
