@@ -480,7 +480,7 @@ def paired(base, directories):
     and methods): the two means, the base's standard error, the mean paired difference
     and its standard error, and whether the variant lost more than one base standard error."""
     def load_avgs(d):
-        return {(r["metric"], r["seed"]): r["average_return"]
+        return {(r["metric"], r.get("case"), r["seed"]): r["average_return"]
                 for r in (json.load(open(p)) for p in glob.glob(os.path.join(d, "case*_seed*.json")))}
     ref = load_avgs(base)
     lines = [f"| results | method | n | mean (base {base}) | mean | paired difference | lost > 1 se |",
