@@ -446,7 +446,7 @@ def summary(directories, level=ESCAPE_LEVEL):
     theta*-trapped and escapable squares, the mean average return of the runs that ran
     to the end, and the mean seconds per run."""
     lines = ["| results | method | escapes | Wilson 95% | trapped squares | other squares | "
-             "median escape gen | average return (full runs) | s/run |",
+             "median escape gen | average return (runs not stopped early) | s/run |",
              "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for d in directories:
         rs = [json.load(open(p)) for p in sorted(glob.glob(os.path.join(d, "*.json")))
