@@ -387,7 +387,11 @@ def cmd_trap(a):
     k = sum(t for t, _, _ in res)
     lo, hi = wilson_interval(k, len(res))
     b_end = b_star[-1]
-    summary = dict(theta=a.label, n=len(res), trapped=k, share=k / len(res), wilson95=[lo, hi],
+    env = run.env_factory("2", len(b_star))()
+    env.set_task(env.original_task(None))                 # the square at (0.5, 0.5)
+    r_orig, trace = nes.rollout(env, theta, seed=0)
+    summary = dict(theta=a.label, original_return=r_orig,
+                   b_star_reproduced=float(np.abs(trace - b_star).max()), n=len(res), trapped=k, share=k / len(res), wilson95=[lo, hi],
                    freeze_steps=np.bincount([s for _, s, _ in res]).tolist(),
                    b_star_final=b_end.tolist(), b_star_goal_distance=float(np.hypot(*(b_end - (0, 0.5)))),
                    b_star_freeze_step=freeze_step(b_star))
