@@ -343,7 +343,25 @@ def cmd_map(a):
                     if r:
                         log(f"cell {i},{j} {m} seed {s}: escape {r['escape_generation']} ({r['seconds']:.0f} s)")
     png = draw_map(a.out, theta, a.grid, a.method_list, cfg.horizon)
+    print(map_table(a.out, a.grid, a.method_list, theta, cfg.horizon))
     log(f"saved {png}")
+
+
+def map_table(directory, k, methods, theta, horizon=100):
+    """Markdown: one row per grid cell, its centre, whether theta* is trapped there, and
+    per method the escapes over its seeds (with the escape generations)."""
+    lines = ["| cell | centre | trapped | " + " | ".join(run.METHOD_NAMES[m] for m in methods) + " |",
+             "| --- | --- | --- |" + " ---: |" * len(methods)]
+    for i, j, sq in grid_squares(k):
+        cells = []
+        for m in methods:
+            gens = [json.load(open(p))["escape_generation"]
+                    for p in sorted(glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json")))]
+            hit = [g for g in gens if g]
+            cells.append(f"{len(hit)}/{len(gens)}" + (f" ({', '.join(map(str, hit))})" if hit else ""))
+        lines.append(f"| {i},{j} | ({sq[0]:.3f}, {sq[1]:.3f}) | {'yes' if trapped(theta, sq, horizon)[0] else 'no'} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def draw_map(directory, theta, k, methods, horizon=100, fine=41):
