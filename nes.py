@@ -178,7 +178,7 @@ def rollout(env, theta, seed=None, policy=mlp_policy):
 
 # ---------------------------------------------------------------- NES generations
 def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
-           weight_fn=None, progress=None, fitness="utility", monitor=None):
+           weight_fn=None, progress=None, fitness="utility", monitor=None, sigma_fn=None):
     """`generations` generations of (instance-weighted) NES from theta on `task`: each
     evaluates theta and its m/2 antithetic pairs, turns the returns into fitness, weights
     the instances and steps along eq. (13) (eq. (8) when w = 1).
@@ -191,26 +191,27 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     monitor(g, info): before each update, info = dict(theta (before it), r_theta, f (m,)
     returns, u (m,) fitness, w, b, grad (eq. (13)), grad_plain (eq. (8))), for pictures.
     fitness: 'utility' (rank_utility, the authors' code) or 'return' (raw returns as
-    printed; a non-finite one counts as the worst, weights.quality's rule).  Returns theta,
-    the unperturbed theta's return per generation (before its update), the final behaviour."""
+    printed; a non-finite one counts as the worst, weights.quality's rule).  sigma_fn(g):
+    generation g's sigma instead (escape.py's remedy).  Returns theta, the unperturbed
+    theta's return per generation (before its update), the final behaviour."""
     if pop % 2 or pop <= 0:
         raise ValueError(f"population must be even and positive, got {pop}")
     returns = []
     for g in range(generations):
         keys = generation_keys(seed_key, g, pop)
         tasks = task(g) if callable(task) else task
-        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, sigma, reset_seed(seed_key, g))
-        bad = ~np.isfinite(f)
-        if bad.any():
-            warnings.warn(f"generation {g}: {bad.sum()} instance(s) returned a non-finite "
-                          "return; ranked worst", RuntimeWarning, stacklevel=2)
+        s = sigma if sigma_fn is None else sigma_fn(g)
+        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, s, reset_seed(seed_key, g))
+        if not np.isfinite(f).all():
+            warnings.warn(f"generation {g}: {(~np.isfinite(f)).sum()} instance(s) returned a "
+                          "non-finite return; ranked worst", RuntimeWarning, stacklevel=2)
         u = rank_utility(f) if fitness == "utility" else weights.quality(f)
         w = np.ones(pop) if weight_fn is None else weight_fn(g, f, b)
         eps = generation_eps(keys, theta.size)
-        grad = weighted_gradient(eps, u, w, sigma)
+        grad = weighted_gradient(eps, u, w, s)
         if monitor is not None:
             monitor(g, dict(theta=theta, r_theta=float(r_theta), f=f, u=u, w=w, b=b, grad=grad,
-                            grad_plain=weighted_gradient(eps, u, np.ones(pop), sigma)))
+                            grad_plain=weighted_gradient(eps, u, np.ones(pop), s)))
         theta = gradient_step(theta, grad, lr)
         returns.append(float(r_theta))
         if progress is not None:

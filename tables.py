@@ -40,6 +40,16 @@ def mean_se(xs):
 ESCAPED = -50.0
 
 
+def wilson_interval(k, n, z=1.96):
+    """Wilson's score interval for a proportion k/n (95% for z = 1.96): (low, high)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def files(directory):
     return sorted(glob.glob(os.path.join(directory, "**", "case*_change*_seed*.json"), recursive=True))
 
@@ -104,8 +114,17 @@ def collect(directory, keep=None):
     return cells
 
 
+def escape_note(results, case, metric):
+    """', k/n escaped' for a Case II cell (runs whose return passed ESCAPED), else ''."""
+    if case != "2":
+        return ""
+    k, n = escapes(results, metric)
+    return f", {k}/{n} escaped"
+
+
 def markdown(directories, keep=None):
     columns = [(d, collect(d, keep)) for d in directories]
+    loaded = {d: load(d, keep) for d, cells in columns if any(c == "2" for c, _ in cells)}
     head, rule, rows = ["method"], ["---"], []
     for d, cells in columns:
         for case in sorted({c for c, _ in cells}):
@@ -116,7 +135,8 @@ def markdown(directories, keep=None):
         for d, cells in columns:
             for case in sorted({c for c, _ in cells}):
                 xs, bad = diverged(cells.get((case, metric), []))
-                text = f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)})" if xs else ""
+                text = (f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)}"
+                        f"{escape_note(loaded.get(d), case, metric)})" if xs else "")
                 row.append(text + (f", {bad} diverged" if bad else ""))
                 row.append(f"{PAPER.get(case, {}).get(metric, float('nan')):.2f}")
         if any(row[1:]):
@@ -245,9 +265,11 @@ def paper_table(n, where, keep=None):
         for tag in columns:
             xs, count = cells[tag][m]
             means = {k: np.mean(v[0]) for k, v in cells[tag].items() if v[0]}
-            row += [_cell(xs, count, bool(xs) and means[m] == max(means.values()),
-                          count_diverged(results[tag], m)),
-                    f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}"]
+            cell = _cell(xs, count, bool(xs) and means[m] == max(means.values()),
+                         count_diverged(results[tag], m))
+            if xs and tag == "2":
+                cell = cell.replace(")", escape_note(results[tag], tag, m) + ")", 1)
+            row += [cell, f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}"]
         lines.append("| " + " | ".join(row) + " |")
     for tag in columns:
         metrics = adaptation_metrics(results[tag], methods)
@@ -340,12 +362,16 @@ def claims(where, runtime=None):
                 f"(Mix {ms['mix']:.2f}; the best: {METHOD_NAMES[best]} {ms[best]:.2f})")
     if "2" in res:
         rates = {m: escapes(res["2"], m) for m in ("n", "mix", "ca", "qu", "fs") if m in mean["2"]}
-        novel = [rates[m][0] / rates[m][1] for m in ("n", "mix") if m in rates]
-        plain = [rates[m][0] / rates[m][1] for m in ("ca", "qu", "fs") if m in rates]
+        ci = {m: wilson_interval(*rates[m]) for m in rates}
+        novel = [ci[m][0] for m in ("n", "mix") if m in rates]
+        plain = [ci[m][1] for m in ("ca", "qu", "fs") if m in rates]
         if novel and plain:
-            say(min(novel) >= 0.5 and min(novel) > max(plain),
+            say(min(novel) > max(plain),
                 "Case 2: the novelty variants escape the square, CA / -Qu / FS do not (runs whose "
-                f"return passed {ESCAPED:g}: " + ", ".join(f"{METHOD_NAMES[m]} {a}/{n}" for m, (a, n) in rates.items()) + ")")
+                f"return passed {ESCAPED:g}, Wilson 95% interval; held if every novelty variant's "
+                "interval lies above every other's: " + ", ".join(
+                    f"{METHOD_NAMES[m]} {a}/{n} [{ci[m][0]:.2f}, {ci[m][1]:.2f}]"
+                    for m, (a, n) in rates.items()) + ")")
     for tag, ms in mean.items():
         if tag in ("1", *ROBOTS) and all(m in ms for m in ("fs", "ca", "qu", "mix")):
             close = abs(ms["qu"] - ms["mix"]) <= 2 * max(se[tag]["qu"], se[tag]["mix"])
