@@ -374,19 +374,23 @@ def draw_map(directory, theta, k, methods, horizon=100, fine=41):
     xs = np.linspace(-0.1, 0.1, fine)
     trap = np.array([[trapped(theta, np.array([x, y]), horizon)[0] for x in xs] for y in xs])
     half = 0.1 / (k - 1) if k > 1 else 0.1
-    fig, axes = plt.subplots(1, len(methods), figsize=(3.6 * len(methods) + 0.8, 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(methods), figsize=(3.6 * len(methods) + 1.2, 3.8), squeeze=False)
     for ax, m in zip(axes[0], methods):
-        rate = np.full((k, k), np.nan)
-        for i, j, _ in grid_squares(k):
+        rate, labels = np.full((k, k), np.nan), []
+        for i, j, sq in grid_squares(k):
             hits = [json.load(open(p))["escape_generation"] is not None
                     for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
             if hits:
                 rate[j, i] = np.mean(hits)
+                labels.append((sq, f"{sum(hits)}/{len(hits)}"))
         im = ax.imshow(rate, origin="lower", extent=[-0.1 - half, 0.1 + half] * 2, vmin=0, vmax=1,
                        cmap="viridis")
         ax.contourf(xs, xs, trap.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
         ax.contour(xs, xs, trap.astype(float), levels=[0.5], colors="white", linewidths=1.2)
-        ax.set(title=run.METHOD_NAMES[m], xlabel="square centre x", ylabel="square centre y")
+        for sq, text in labels:
+            ax.text(sq[0], sq[1], text, ha="center", va="center", fontsize=7, color="red")
+        ax.set(title=run.METHOD_NAMES[m], xlabel="square centre x")
+    axes[0][0].set_ylabel("square centre y")
     fig.colorbar(im, ax=axes[0].tolist(), label="escape rate", shrink=0.85)
     fig.suptitle("Case II escapes per square centre (hatched: theta* freezes after its first step)",
                  fontsize=9)
