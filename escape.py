@@ -8,6 +8,7 @@
     python escape.py summary results/escape/draws/*                        # k/n escapes, Wilson 95%
     python escape.py mechanism results/escape/draws/seed0/n                # the trap, run by run
     python escape.py paired results/escape/case1/none results/escape/case1/sigma   # same seeds, paired
+    python escape.py probe --theta seed:0 --draw 1 --generations 200       # sigma needed to unfreeze the trap
 
 Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
 centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
@@ -412,7 +413,10 @@ def cmd_trap(a):
     env = run.env_factory("2", len(b_star))()
     env.set_task(env.original_task(None))                 # the square at (0.5, 0.5)
     r_orig, trace = nes.rollout(env, theta, seed=0)
-    summary = dict(theta=a.label, original_return=r_orig,
+    env.set_task(np.array([5.0, 5.0]))                   # no square in the world: theta*'s free path
+    _, free = nes.rollout(env, theta, seed=0)
+    summary = dict(theta=a.label, original_return=r_orig, free_path_first_steps=free[:4].tolist(),
+                   band_edges=band_edges(theta),
                    b_star_reproduced=float(np.abs(trace - b_star).max()), n=len(res), trapped=k, share=k / len(res), wilson95=[lo, hi],
                    freeze_steps=np.bincount([s for _, s, _ in res]).tolist(),
                    b_star_final=b_end.tolist(), b_star_goal_distance=float(np.hypot(*(b_end - (0, 0.5)))),
@@ -421,6 +425,35 @@ def cmd_trap(a):
     run.write_json(os.path.join(a.out, "trap.json"), summary)
     draw_freeze(os.path.join(a.out, "freeze.png"), theta, paper_squares(30, a.draw_seed), a.label)
     print(json.dumps(summary))
+
+
+def band_edges(theta, cxs=(-0.1, 0.0, 0.1), n=2001):
+    """{cx: [(cy, freeze step below, freeze step above), ...]}: where theta*'s freeze
+    step changes along the square-centre height cy in [-0.1, 0.1], scanned at n heights."""
+    ys = np.linspace(-0.1, 0.1, n)
+    out = {}
+    for cx in cxs:
+        steps = np.array([trapped(theta, np.array([cx, y]))[1] for y in ys])
+        out[str(cx)] = [(float(ys[i]), int(steps[i]), int(steps[i + 1])) for i in np.flatnonzero(np.diff(steps))]
+    return out
+
+
+def cmd_probe(a):
+    """The trap probed: adapt with -N for --generations on draw --draw, then the spread
+    of the population's first moves at several sigmas (one evaluation each, no update)."""
+    theta, b_star = load_theta(a.theta, a.cache)
+    cfg = case_config(2, a.run_args)
+    sq = paper_squares(a.n, a.draw_seed)[a.draw]
+    with nes.Evaluator(run.env_factory("2", cfg.horizon), workers=1) as ev:
+        th, rets, _ = nes.evolve(ev, theta, sq, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, (0, 12, a.draw),
+                                 weight_fn=weights.make_weight_fn("n", b_star, run.Schedule(case_config(2))))
+        print(f"draw {a.draw} {sq.round(3)}: after {cfg.generations} generations return {rets[-1]:.2f}, "
+              f"tanh input at the start {np.round(start_preactivation(th, ev.env.start), 2)}")
+        for s in (0.05, 0.1, 0.2, 0.4, 0.8):
+            _, _, f, b = ev.evaluate(th, sq, [(0, 14, k) for k in range(cfg.pop // 2)], s, 0)
+            move = b[:, 1] - b[:, 0]
+            print(f"sigma {s}: first-move sd (x, y) {move.std(axis=0).round(4)}, feature spread "
+                  f"{weights.feature_spread(b).round(4)}, returns {f.min():.1f} to {f.max():.1f}")
 
 
 def draw_freeze(path, theta, marks, label, fine=81):
@@ -570,7 +603,8 @@ def seed_list(text):
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism", "paired"])
+    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism", "paired", "probe"])
+    p.add_argument("--draw", type=int, default=1, help="probe: which of the --n draws")
     p.add_argument("dirs", nargs="*", help="summary: results directories")
     p.add_argument("--theta", default="seed:0", help="seed:S (ours) or an .npz path (theta (d,), b_star (H, 2))")
     p.add_argument("--label", default=None, help="how results files name the theta* (default: "
@@ -608,7 +642,7 @@ def main(argv=None):
     if a.command in ("summary", "mechanism"):
         print(summary(a.dirs) if a.command == "summary" else "\n\n".join(mechanism(d) for d in a.dirs))
         return 0
-    {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases}[a.command](a)
+    {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
     return 0
 
 
