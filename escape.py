@@ -375,12 +375,13 @@ def draw_map(directory, theta, k, methods, horizon=100, fine=41):
     xs = np.linspace(-0.1, 0.1, fine)
     trap = np.array([[trapped(theta, np.array([x, y]), horizon)[0] for x in xs] for y in xs])
     half = 0.1 / (k - 1) if k > 1 else 0.1
-    fig, axes = plt.subplots(1, len(methods), figsize=(3.6 * len(methods) + 1.2, 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(methods), figsize=(max(5.5, 3.6 * len(methods) + 1.2), 4.0), squeeze=False)
     for ax, m in zip(axes[0], methods):
-        rate, labels = np.full((k, k), np.nan), []
+        rate, labels, remedies = np.full((k, k), np.nan), [], set()
         for i, j, sq in grid_squares(k):
-            hits = [json.load(open(p))["escape_generation"] is not None
-                    for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
+            rs = [json.load(open(p)) for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
+            hits = [r["escape_generation"] is not None for r in rs]
+            remedies |= {r.get("remedy", "none") for r in rs}
             if hits:
                 rate[j, i] = np.mean(hits)
                 labels.append((sq, f"{sum(hits)}/{len(hits)}"))
@@ -390,13 +391,14 @@ def draw_map(directory, theta, k, methods, horizon=100, fine=41):
         ax.contour(xs, xs, trap.astype(float), levels=[0.5], colors="white", linewidths=1.2)
         for sq, text in labels:
             ax.text(sq[0], sq[1], text, ha="center", va="center", fontsize=7, color="red")
-        ax.set(title=run.METHOD_NAMES[m], xlabel="square centre x")
+        extra = ", ".join(sorted(remedies - {"none"}))
+        ax.set(title=run.METHOD_NAMES[m] + (f" + {extra}" if extra else ""), xlabel="square centre x")
     axes[0][0].set_ylabel("square centre y")
     fig.colorbar(im, ax=axes[0].tolist(), label="escape rate", shrink=0.85)
-    fig.suptitle("Case II escapes per square centre (hatched: theta* freezes after its first step)",
-                 fontsize=9)
+    fig.suptitle("Case II escapes per square centre (k/n: escapes / ES seeds)\n"
+                 "hatched: theta* freezes after its first step", fontsize=9, y=1.04)
     path = os.path.join(directory, "escape_map.png")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
