@@ -31,9 +31,11 @@ $E map --theta seed:0 --grid 4 --seeds 0 --methods ca,n,mix --out $D/map/seed0
 [ -n "$A" ] && $E draws --theta "$A" --label authors --squares-from "$A" --methods n,ca \
   --generations 500 --out $D/rows/authors
 $E map --theta seed:0 --grid 4 --seeds 0 --methods n --remedy newref --out $D/map/seed0-newref
+[ -n "$A" ] && $E draws --theta "$A" --label authors --n 30 --methods n --remedy newref --out $D/draws/authors/n-newref
+echo queue done
+exit 0
+# Not run on 2026-12-13 for want of time (docs/case2.md says so); the next steps:
 $E draws --theta seed:0 --n 30 --methods n --remedy knn --out $D/draws/seed0/n-knn
 cases knn --remedy knn
 $E draws --theta seed:0 --n 30 --methods mix --out $D/draws/seed0/mix
 $E draws --theta seed:0 --n 30 --methods ca --out $D/draws/seed0/ca
-[ -n "$A" ] && $E draws --theta "$A" --label authors --n 30 --methods n --remedy newref --out $D/draws/authors/n-newref
-echo queue done
