@@ -8,6 +8,7 @@
     python escape.py summary results/escape/draws/*                        # k/n escapes, Wilson 95%
     python escape.py mechanism results/escape/draws/seed0/n                # the trap, run by run
     python escape.py paired results/escape/case1/none results/escape/case1/sigma   # same seeds, paired
+    python escape.py probe --theta seed:0 --draw 1 --generations 200       # sigma needed to unfreeze the trap
 
 Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
 centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
@@ -368,24 +369,30 @@ def draw_map(directory, theta, k, methods, horizon=100, fine=41):
     xs = np.linspace(-0.1, 0.1, fine)
     trap = np.array([[trapped(theta, np.array([x, y]), horizon)[0] for x in xs] for y in xs])
     half = 0.1 / (k - 1) if k > 1 else 0.1
-    fig, axes = plt.subplots(1, len(methods), figsize=(3.6 * len(methods) + 0.8, 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(methods), figsize=(max(5.5, 3.6 * len(methods) + 1.2), 4.0), squeeze=False)
     for ax, m in zip(axes[0], methods):
-        rate = np.full((k, k), np.nan)
-        for i, j, _ in grid_squares(k):
-            hits = [json.load(open(p))["escape_generation"] is not None
-                    for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
+        rate, labels, remedies = np.full((k, k), np.nan), [], set()
+        for i, j, sq in grid_squares(k):
+            rs = [json.load(open(p)) for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
+            hits = [r["escape_generation"] is not None for r in rs]
+            remedies |= {r.get("remedy", "none") for r in rs}
             if hits:
                 rate[j, i] = np.mean(hits)
+                labels.append((sq, f"{sum(hits)}/{len(hits)}"))
         im = ax.imshow(rate, origin="lower", extent=[-0.1 - half, 0.1 + half] * 2, vmin=0, vmax=1,
                        cmap="viridis")
         ax.contourf(xs, xs, trap.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
         ax.contour(xs, xs, trap.astype(float), levels=[0.5], colors="white", linewidths=1.2)
-        ax.set(title=METHOD_NAMES[m], xlabel="square centre x", ylabel="square centre y")
+        for sq, text in labels:
+            ax.text(sq[0], sq[1], text, ha="center", va="center", fontsize=7, color="red")
+        extra = ", ".join(sorted(remedies - {"none"}))
+        ax.set(title=METHOD_NAMES[m] + (f" + {extra}" if extra else ""), xlabel="square centre x")
+    axes[0][0].set_ylabel("square centre y")
     fig.colorbar(im, ax=axes[0].tolist(), label="escape rate", shrink=0.85)
-    fig.suptitle("Case II escapes per square centre (hatched: theta* freezes after its first step)",
-                 fontsize=9)
+    fig.suptitle("Case II escapes per square centre (k/n: escapes / ES seeds)\n"
+                 "hatched: theta* freezes after its first step", fontsize=9, y=1.04)
     path = os.path.join(directory, "escape_map.png")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -402,7 +409,10 @@ def cmd_trap(a):
     env = experiment.env_factory("2", len(b_star))()
     env.set_task(env.original_task(None))                 # the square at (0.5, 0.5)
     r_orig, trace = nes.rollout(env, theta, seed=0)
-    summary = dict(theta=a.label, original_return=r_orig,
+    env.set_task(np.array([5.0, 5.0]))                   # no square in the world: theta*'s free path
+    _, free = nes.rollout(env, theta, seed=0)
+    summary = dict(theta=a.label, original_return=r_orig, free_path_first_steps=free[:4].tolist(),
+                   band_edges=band_edges(theta),
                    b_star_reproduced=float(np.abs(trace - b_star).max()), n=len(res), trapped=k, share=k / len(res), wilson95=[lo, hi],
                    freeze_steps=np.bincount([s for _, s, _ in res]).tolist(),
                    b_star_final=b_end.tolist(), b_star_goal_distance=float(np.hypot(*(b_end - (0, 0.5)))),
@@ -411,6 +421,35 @@ def cmd_trap(a):
     store.write_json(os.path.join(a.out, "trap.json"), summary)
     draw_freeze(os.path.join(a.out, "freeze.png"), theta, paper_squares(30, a.draw_seed), a.label)
     print(json.dumps(summary))
+
+
+def band_edges(theta, cxs=(-0.1, 0.0, 0.1), n=2001):
+    """{cx: [(cy, freeze step below, freeze step above), ...]}: where theta*'s freeze
+    step changes along the square-centre height cy in [-0.1, 0.1], scanned at n heights."""
+    ys = np.linspace(-0.1, 0.1, n)
+    out = {}
+    for cx in cxs:
+        steps = np.array([trapped(theta, np.array([cx, y]))[1] for y in ys])
+        out[str(cx)] = [(float(ys[i]), int(steps[i]), int(steps[i + 1])) for i in np.flatnonzero(np.diff(steps))]
+    return out
+
+
+def cmd_probe(a):
+    """The trap probed: adapt with -N for --generations on draw --draw, then the spread
+    of the population's first moves at several sigmas (one evaluation each, no update)."""
+    theta, b_star = load_theta(a.theta, a.cache)
+    cfg = case_config(2, a.run_args)
+    sq = paper_squares(a.n, a.draw_seed)[a.draw]
+    with pool.Evaluator(experiment.env_factory("2", cfg.horizon), workers=1) as ev:
+        th, rets, _ = nes.evolve(ev, theta, sq, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, (0, 12, a.draw),
+                                 weight_fn=weights.make_weight_fn("n", b_star, run.Schedule(case_config(2))))
+        print(f"draw {a.draw} {sq.round(3)}: after {cfg.generations} generations return {rets[-1]:.2f}, "
+              f"tanh input at the start {np.round(start_preactivation(th, ev.env.start), 2)}")
+        for s in (0.05, 0.1, 0.2, 0.4, 0.8):
+            _, _, f, b = ev.evaluate(th, sq, [(0, 14, k) for k in range(cfg.pop // 2)], s, 0)
+            move = b[:, 1] - b[:, 0]
+            print(f"sigma {s}: first-move sd (x, y) {move.std(axis=0).round(4)}, feature spread "
+                  f"{weights.feature_spread(b).round(4)}, returns {f.min():.1f} to {f.max():.1f}")
 
 
 def draw_freeze(path, theta, marks, label, fine=81):
@@ -560,7 +599,8 @@ def seed_list(text):
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism", "paired"])
+    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism", "paired", "probe"])
+    p.add_argument("--draw", type=int, default=1, help="probe: which of the --n draws")
     p.add_argument("dirs", nargs="*", help="summary: results directories")
     p.add_argument("--theta", default="seed:0", help="seed:S (ours) or an .npz path (theta (d,), b_star (H, 2))")
     p.add_argument("--label", default=None, help="how results files name the theta* (default: "
@@ -598,7 +638,7 @@ def main(argv=None):
     if a.command in ("summary", "mechanism"):
         print(summary(a.dirs) if a.command == "summary" else "\n\n".join(mechanism(d) for d in a.dirs))
         return 0
-    {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases}[a.command](a)
+    {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
     return 0
 
 
