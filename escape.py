@@ -442,7 +442,7 @@ def cmd_probe(a):
     sq = paper_squares(a.n, a.draw_seed)[a.draw]
     with pool.Evaluator(experiment.env_factory("2", cfg.horizon), workers=1) as ev:
         th, rets, _ = nes.evolve(ev, theta, sq, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, (0, 12, a.draw),
-                                 weight_fn=weights.make_weight_fn("n", b_star, run.Schedule(case_config(2))))
+                                 weight_fn=weights.make_weight_fn("n", b_star, case_config(2)))
         print(f"draw {a.draw} {sq.round(3)}: after {cfg.generations} generations return {rets[-1]:.2f}, "
               f"tanh input at the start {np.round(start_preactivation(th, ev.env.start), 2)}")
         for s in (0.05, 0.1, 0.2, 0.4, 0.8):
