@@ -51,18 +51,17 @@ import pool
 import store
 import weights
 from names import METHOD_NAMES
-from tables import wilson_interval
+from tables import ESCAPED as ESCAPE_LEVEL, first_above, wilson_interval
 
-ESCAPE_LEVEL = -50.0
 COLLAPSED = 1e-3          # feature spread (weights.feature_spread) below which behaviours "coincide" in that feature
 REMEDIES = ("none", "newref", "knn", "sigma", "sigma+newref")
 
 
 # ---------------------------------------------------------------- counting escapes
 def escape_generation(returns, level=ESCAPE_LEVEL):
-    """1-based generation of the first return above `level`, or None (never escaped).
-    None entries (non-finite returns in a results file) never count."""
-    return next((g + 1 for g, r in enumerate(returns) if r is not None and r > level), None)
+    """1-based generation of the first return above `level`, or None (never escaped):
+    tables.first_above, whose None entries (non-finite returns) never count."""
+    return first_above(returns, level)
 
 
 def count_escapes(curves, level=ESCAPE_LEVEL):
