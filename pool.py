@@ -211,8 +211,15 @@ def stop(pool):
     pool.shutdown(wait=False, cancel_futures=True)
     for p in pool.procs:
         p.terminate()
+    end = time.time() + 5
     for p in pool.procs:
-        p.join(5)
+        p.join(max(0, end - time.time()))
+        # The pool's own thread may reap the process at the same moment, so that this
+        # join sees no exit code yet: wait until it has one, then join again to let
+        # multiprocessing forget the process.
+        while p.exitcode is None and time.time() < end:
+            time.sleep(0.01)
+        p.join(0)
 
 
 _make_env, _envs = None, []     # a worker's environment builder and the environments it built
