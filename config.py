@@ -32,6 +32,11 @@ CASE_DEFAULTS = {
     "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                         rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0),
 }
+# How the robots' goal velocities are drawn (envs_mujoco.Locomotion): the authors' task
+# files, which the paper's Table VII comes from; navigation has no v_g, and its results
+# files record "uniform", the flag's value before it had a per-case default.
+for _case, _params in CASE_DEFAULTS.items():
+    _params["goal_velocities"] = "authors" if _case in ("swimmer", "hopper", "halfcheetah") else "uniform"
 
 
 def per_case(help):
@@ -62,11 +67,12 @@ class Config:
     discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
                             "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
-    goal_velocities: str = arg("uniform", "robots: how v_g is drawn: uniform (M_1 and each new v_g "
-                               "uniform over the robot's range) or authors (as the authors' task "
-                               "files: M_1 at 0.2 / 0.5 / 0.5, new v_g in 0.38-0.42 (Swimmer), "
-                               "0.10-0.20 or 0.80-0.90 (Hopper), 0.1-0.5 or 0.8-2.0 (HalfCheetah))",
-                               choices=["uniform", "authors"])
+    goal_velocities: Optional[str] = field(default=None, metadata={
+        "help": "robots: how v_g is drawn: authors (as the authors' task files: M_1 at 0.2 / 0.5 / "
+                "0.5, new v_g in 0.38-0.42 (Swimmer), 0.10-0.20 or 0.80-0.90 (Hopper), 0.1-0.5 or "
+                "0.8-2.0 (HalfCheetah)) or uniform (M_1 and each new v_g uniform over the robot's "
+                "range) (default: authors for the robots; the navigation cases record uniform)",
+        "choices": ["uniform", "authors"]})
     env_seed: Optional[int] = arg(None, "seed of the environment sequence (default: --seed)")
     changes: int = arg(1, "K environment changes M_1 -> ... -> M_{K+1}")
     pop: int = arg(16, "population m (even: m/2 antithetic pairs)")

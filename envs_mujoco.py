@@ -64,7 +64,7 @@ class Locomotion(gymnasium.Env):
     authors_v = (0.5, ((0.0, 1.0),))
     task_dim = 1
 
-    def __init__(self, horizon=100, velocities="uniform"):
+    def __init__(self, horizon=100, velocities="authors"):
         if velocities not in VELOCITIES:
             raise ValueError(f"velocities must be one of {VELOCITIES}, got {velocities!r}")
         self.horizon = horizon
@@ -212,7 +212,7 @@ ROBOTS = dict(zip(names.ROBOTS, (Swimmer, Hopper, HalfCheetah)))      # names.py
 VELOCITIES = ("uniform", "authors")
 
 
-def make(robot, horizon=100, velocities="uniform"):
+def make(robot, horizon=100, velocities="authors"):
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; choose from {sorted(ROBOTS)}")
     return ROBOTS[robot](horizon, velocities)

@@ -27,6 +27,7 @@ write_json = store.write_json
 COMMON = ("case", "discrepancy", "seed", "env_seed", "pop", "sigma", "horizon", "generations",
           "lr", "pretrain_lr", "goal_velocities")
 DEFAULTS = {f.name: f.default for f in dataclasses.fields(Config)}    # for settings added later
+DEFAULTS["goal_velocities"] = "uniform"      # what every run drew before the flag existed
 IWIES = ("pretrain_generations", "fitness")
 WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
             "delta_rho_n", "delta_rho_q")
@@ -123,7 +124,7 @@ def plot_curves(path, cfg, curves):
     os.replace(tmp, path)
 
 
-def env_factory(case, horizon, velocities="uniform"):
+def env_factory(case, horizon, velocities="authors"):
     """A picklable callable that builds the environment of `case` (workers call it too);
     velocities: the robots' goal-velocity distribution (--goal-velocities)."""
     if case in ROBOTS:

@@ -8,16 +8,18 @@
 # results/navigation/case1/discrepancy.
 set -euo pipefail
 case=$1; first=$2; last=$3; disc=${4:-}
+robot=()
 if [[ "$case" =~ ^[0-9]+$ ]]; then
   out=results/navigation/case$case/defaults; cache=results/navigation/case$case/cache
 else
   out=results/locomotion/$case; cache=results/locomotion/cache
+  robot=(--goal-velocities uniform)      # these result sets drew v_g uniformly
 fi
 for seed in $(seq "$first" "$last"); do
   if [ "$disc" = "--discrepancy" ]; then
     python run.py --case "$case" --discrepancy --metric all --baseline all --seed "$seed" --quiet \
       --out "results/navigation/case$case/discrepancy" --cache "$cache"
   else
-    python run.py --case "$case" --baseline all --seed "$seed" --quiet --out "$out" --cache "$cache"
+    python run.py --case "$case" --baseline all "${robot[@]}" --seed "$seed" --quiet --out "$out" --cache "$cache"
   fi
 done

@@ -7,7 +7,7 @@ first=$1; last=$2; shift 2
 robots=${*:-swimmer hopper halfcheetah}
 for robot in $robots; do
   for seed in $(seq "$first" "$last"); do
-    python run.py --case "$robot" --metric all --seed "$seed" --quiet \
+    python run.py --case "$robot" --metric all --goal-velocities uniform --seed "$seed" --quiet \
       --out "results/locomotion/$robot" --cache results/locomotion/cache
   done
 done
