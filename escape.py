@@ -21,16 +21,8 @@ does, cached in --cache), or the path of an .npz file holding `theta` (d,) (the 
 bias, as `nes.unflatten` reads it) and `b_star` (H, 2) (its behaviour, eq. (19), in the
 original environment, square at (0.5, 0.5)).
 
-Remedies (beyond the paper; each an option, none changes run.py's defaults), --remedy:
-  none    the paper's novelty, eq. (14) against b(pi_theta*) in the old environment;
-  newref  novelty against theta*'s behaviour in the *new* environment (where it freezes);
-  knn     NS-ES novelty: mean distance to the k = 10 nearest of an archive holding b* and
-          the unperturbed theta's behaviour of every past generation (weights.knn_novelty);
-  sigma   the paper's novelty, and while the population's behaviours coincide
-          (the spread of some behaviour feature, weights.feature_spread, < COLLAPSED) sigma
-          doubles each generation (up to 16 sigma), halving back towards sigma once they
-          differ (DiversityRestorer);
-  sigma+newref  both.
+--remedy: none (the paper's novelty), newref, knn, sigma or sigma+newref, beyond the paper:
+remedies.py says what each does.  Tables: escape_tables.py.
 Every result is one JSON file, written as soon as its run ends; existing files are skipped,
 so every command resumes.  --stop-on-escape (draws and map; on by default there) ends a
 run at its escape generation: its escape counts, its average return is not reported.
@@ -45,17 +37,15 @@ import time
 import numpy as np
 
 import config
+import escape_tables
 import experiment
 import nes
 import pool
 import store
 import weights
 from names import METHOD_NAMES
+from remedies import REMEDIES, adapt, start_preactivation
 from tables import ESCAPED as ESCAPE_LEVEL, first_above, wilson_interval
-
-COLLAPSED = 1e-3          # feature spread (weights.feature_spread) below which behaviours "coincide" in that feature
-REMEDIES = ("none", "newref", "knn", "sigma", "sigma+newref")
-
 
 # ---------------------------------------------------------------- counting escapes
 def escape_generation(returns, level=ESCAPE_LEVEL):
@@ -114,141 +104,6 @@ def load_theta(spec, cache, log=lambda *a: None):
         return np.array(z["theta"], dtype=float), np.array(z["b_star"], dtype=float)
 
 
-# ---------------------------------------------------------------- the remedies
-class DiversityRestorer:
-    """Raise sigma while the population's behaviours coincide, then return to sigma.
-
-    observe(b) after each generation: when the smallest weights.feature_spread(b) is below
-    threshold (the instances coincide in some feature of their behaviour) the level k
-    rises by one (at most k_max), else falls by one (at least 0); sigma(g) = sigma0 * 2^k.
-    In Case II's trap only y coincides (every instance stops at y = -0.4; x still differs
-    by 2-3 cm), so a detector on whole traces (weights.behaviour_spread) would not fire;
-    tanh's input for y is about 4.4 there, and only sigma >= 0.4 moves the first step's y.  A per-generation sigma for nes.evolve(sigma_fn=...): eq. (13) divides
-    by the sigma that drew the perturbations, so each step stays an unbiased estimate of
-    the gradient of the (wider) Gaussian smoothing."""
-
-    def __init__(self, sigma0, threshold=COLLAPSED, k_max=4):
-        self.sigma0, self.threshold, self.k_max, self.k = sigma0, threshold, k_max, 0
-
-    def observe(self, b):
-        collapsed = weights.feature_spread(b).min() < self.threshold
-        self.k = min(self.k + 1, self.k_max) if collapsed else max(self.k - 1, 0)
-
-    def sigma(self, g):
-        return self.sigma0 * 2.0 ** self.k
-
-
-class RecordingEvaluator:
-    """A pool.Evaluator that remembers the behaviour of the unperturbed theta of the last
-    evaluate() (the archive of the knn remedy holds these)."""
-
-    def __init__(self, evaluator):
-        self.inner, self.last_b_theta = evaluator, None
-
-    def evaluate(self, theta, task, keys, sigma, seed=None):
-        r, b_theta, f, b = self.inner.evaluate(theta, task, keys, sigma, seed)
-        self.last_b_theta = b_theta
-        return r, b_theta, f, b
-
-
-def start_preactivation(theta, obs):
-    """The last layer's input to tanh (the policy's action before tanh and the bound) at
-    observation `obs`: |value| >~ 3 means tanh is saturated there, and a perturbation of
-    sigma hardly moves the action."""
-    layers = nes.unflatten(theta, 2, 2)
-    x = np.asarray(obs, dtype=float)
-    for W, b in layers[:-1]:
-        x = np.maximum(x @ W + b, 0.0)
-    W, b = layers[-1]
-    return (x @ W + b).tolist()
-
-
-def remedy_weight_fn(metric, b_star, schedule, remedy, b_new=None, evaluator=None, k=10):
-    """The weight_fn(g, f, b) of `metric` ('n' or 'mix'; 'ca', 'fs': None) with the
-    remedy's novelty.  'none' and 'sigma': weights.make_weight_fn unchanged; 'newref'
-    (and 'sigma+newref'): novelty against b_new, theta*'s behaviour in the new
-    environment; 'knn': novelty = weights.knn_novelty against an archive that starts
-    as [b_star] and gains the unperturbed theta's behaviour each generation (read from
-    a RecordingEvaluator), then weighted by eq. (15) or the authors' mixing."""
-    if remedy in ("none", "sigma"):
-        return weights.make_weight_fn(metric, b_star, schedule)
-    if remedy in ("newref", "sigma+newref"):
-        return weights.make_weight_fn(metric, b_new, schedule)
-    if remedy != "knn":
-        raise ValueError(f"unknown remedy {remedy!r}")
-    if metric in ("fs", "ca"):
-        return None
-    archive = [np.asarray(b_star, dtype=float)]
-    rho_n, rho_q = weights.temperatures(schedule)
-
-    def weight_fn(g, f, b):
-        if evaluator.last_b_theta is not None and g > 0:
-            archive.append(evaluator.last_b_theta)
-        N = weights.knn_novelty(b, np.array(archive), k)
-        if metric == "n":
-            return weights.novelty_weights(N, rho_n(g))
-        return weights.product_mixing_weights(N, weights.quality(f), rho_n(g), rho_q(g))
-    return weight_fn
-
-
-# ---------------------------------------------------------------- one adaptation
-class _Escaped(Exception):
-    pass
-
-
-def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="none",
-          stop_on_escape=False, level=ESCAPE_LEVEL):
-    """Adapt theta* to `task` with `metric` and `remedy`, as change 1 of nes.iwies does
-    (same keys, same schedule from cfg; remedy 'none' gives its returns bit for bit).
-
-    Returns a dict: returns (per generation), escape_generation, stopped_early, spread
-    (weights.behaviour_spread per generation), sigma (per generation), first_move_sd
-    (standard deviation over the population of the first move's x and y), start_preact
-    (start_preactivation of theta at the start, per generation; navigation only)."""
-    if metric == "fs":
-        env = evaluator.env
-        theta_star = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
-                                    np.random.default_rng([seed_key[0], 2, seed_key[2]]))
-    b_new = None
-    if "newref" in remedy:
-        env = experiment.env_factory(cfg.case, cfg.horizon)()
-        env.set_task(task)
-        _, b_new = nes.rollout(env, theta_star, seed=nes.reset_seed(seed_key, 0))
-    rec = RecordingEvaluator(evaluator)
-    weight_fn = remedy_weight_fn(metric, b_star, cfg, remedy, b_new, rec)
-    restorer = DiversityRestorer(cfg.sigma) if "sigma" in remedy.split("+") else None
-    out = dict(returns=[], spread=[], feature_spread=[], sigma=[], first_move_sd=[], start_preact=[])
-    start = evaluator.env.reset(seed=0)[0]
-
-    def monitor(g, info):
-        out["start_preact"].append(start_preactivation(info["theta"], start))
-
-    def weighted(g, f, b):
-        out["spread"].append(weights.behaviour_spread(b))
-        out["feature_spread"].append(weights.feature_spread(b).tolist())
-        out["sigma"].append(cfg.sigma if restorer is None else restorer.sigma(g))
-        out["first_move_sd"].append(np.std(b[:, 1] - b[:, 0], axis=0).tolist())
-        w = np.ones(len(f)) if weight_fn is None else weight_fn(g, f, b)
-        if restorer is not None:
-            restorer.observe(b)
-        return w
-
-    def progress(g, r):
-        out["returns"].append(float(r))
-        if stop_on_escape and r > level:
-            raise _Escaped
-
-    try:
-        nes.evolve(rec, theta_star, task, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, seed_key,
-                   weight_fn=weighted, progress=progress, fitness=cfg.fitness, monitor=monitor,
-                   sigma_fn=None if restorer is None else restorer.sigma)
-        out["stopped_early"] = False
-    except _Escaped:
-        out["stopped_early"] = True
-    out["escape_generation"] = escape_generation(out["returns"], level)
-    return out
-
-
 def case_config(case, extra=()):
     """run.py's configuration of `case` at --workers 1 (plus any run.py flags in extra),
     with cfg.tasks = [M_1's task, M_2's task] drawn as run.py draws them from --seed."""
@@ -267,13 +122,9 @@ def _rounded(x):
 
 
 def save(path, record):
-    """Atomically, as one compact line of JSON; returns keep full precision."""
+    """Atomically, as one compact line of strict JSON; returns keep full precision."""
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    record = {k: v if k == "returns" else _rounded(v) for k, v in record.items()}
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as fh:
-        json.dump(record, fh, separators=(",", ":"))
-    os.replace(tmp, path)
+    store.write_json(path, {k: v if k == "returns" else _rounded(v) for k, v in record.items()}, compact=True)
 
 
 def run_case2(path, cfg, evaluator, metric, theta, b_star, square, seed_key, remedy, stop, meta):
@@ -337,25 +188,9 @@ def cmd_map(a):
                     if r:
                         log(f"cell {i},{j} {m} seed {s}: escape {r['escape_generation']} ({r['seconds']:.0f} s)")
     png = draw_map(a.out, theta, a.grid, a.method_list, cfg.horizon)
-    print(map_table(a.out, a.grid, a.method_list, theta, cfg.horizon))
+    cells = [(i, j, sq, trapped(theta, sq, cfg.horizon)[0]) for i, j, sq in grid_squares(a.grid)]
+    print(escape_tables.map_table(a.out, cells, a.method_list))
     log(f"saved {png}")
-
-
-def map_table(directory, k, methods, theta, horizon=100):
-    """Markdown: one row per grid cell, its centre, whether theta* is trapped there, and
-    per method the escapes over its seeds (with the escape generations)."""
-    lines = ["| cell | centre | trapped | " + " | ".join(METHOD_NAMES[m] for m in methods) + " |",
-             "| --- | --- | --- |" + " ---: |" * len(methods)]
-    for i, j, sq in grid_squares(k):
-        cells = []
-        for m in methods:
-            gens = [json.load(open(p))["escape_generation"]
-                    for p in sorted(glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json")))]
-            hit = [g for g in gens if g]
-            cells.append(f"{len(hit)}/{len(gens)}" + (f" ({', '.join(map(str, hit))})" if hit else ""))
-        lines.append(f"| {i},{j} | ({sq[0]:.3f}, {sq[1]:.3f}) | {'yes' if trapped(theta, sq, horizon)[0] else 'no'} | "
-                     + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 def draw_map(directory, theta, k, methods, horizon=100, fine=41):
@@ -495,98 +330,6 @@ def cmd_cases(a):
                 log(f"case {cfg.case} {m} seed {s}: {np.mean(out['returns']):.2f}")
 
 
-def summary(directories, level=ESCAPE_LEVEL):
-    """Markdown: per directory and method, escapes k/n with Wilson's 95% interval, on
-    theta*-trapped and escapable squares, the mean average return of the runs that ran
-    to the end, and the mean seconds per run."""
-    lines = ["| results | method | escapes | Wilson 95% | trapped squares | other squares | "
-             "median escape gen | average return (runs not stopped early) | s/run |",
-             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for d in directories:
-        rs = [json.load(open(p)) for p in sorted(glob.glob(os.path.join(d, "*.json")))
-              if not p.endswith("trap.json")]
-        for m in METHOD_NAMES:
-            mine = [r for r in rs if r.get("metric") == m]
-            if not mine:
-                continue
-            if "square" not in mine[0]:          # cmd_cases' files: averages only
-                mean, se = np.mean([r["average_return"] for r in mine]), \
-                    np.std([r["average_return"] for r in mine], ddof=1) / np.sqrt(len(mine))
-                lines.append(f"| {d} | {METHOD_NAMES[m]} | - | - | - | - | - | "
-                             f"{mean:.2f} +- {se:.2f} (n={len(mine)}) | {np.mean([r['seconds'] for r in mine]):.1f} |")
-                continue
-            esc = [r["escape_generation"] is not None for r in mine]
-            k, n = sum(esc), len(esc)
-            lo, hi = wilson_interval(k, n)
-            tr = [e for e, r in zip(esc, mine) if r["theta_star_trapped"]]
-            ot = [e for e, r in zip(esc, mine) if not r["theta_star_trapped"]]
-            gens = [r["escape_generation"] for r in mine if r["escape_generation"]]
-            full = [r["average_return"] for r in mine if "average_return" in r]
-            lines.append(f"| {d} | {METHOD_NAMES[m]} | {k}/{n} | {lo:.2f}-{hi:.2f} | "
-                         f"{sum(tr)}/{len(tr)} | {sum(ot)}/{len(ot)} | {np.median(gens) if gens else '-'} | "
-                         f"{np.mean(full) if full else float('nan'):.2f} ({len(full)} runs) | "
-                         f"{np.mean([r['seconds'] for r in mine]):.1f} |")
-    return "\n".join(lines)
-
-
-def paired(base, directories):
-    """Markdown: for `cases` results, each directory against `base` (the same run.py seeds
-    and methods): the two means, the base's standard error, the mean paired difference
-    and its standard error, and whether the variant lost more than one base standard error."""
-    def load_avgs(d):
-        return {(r["metric"], r.get("case"), r["seed"]): r["average_return"]
-                for r in (json.load(open(p)) for p in glob.glob(os.path.join(d, "case*_seed*.json")))}
-    ref = load_avgs(base)
-    lines = [f"| results | method | n | mean (base {base}) | mean | paired difference | lost > 1 se |",
-             "| --- | --- | ---: | ---: | ---: | ---: | --- |"]
-    for d in directories:
-        got = load_avgs(d)
-        for m in METHOD_NAMES:
-            keys = sorted(k for k in got if k[0] == m and k in ref)
-            if not keys:
-                continue
-            a, b = np.array([ref[k] for k in keys]), np.array([got[k] for k in keys])
-            se = a.std(ddof=1) / np.sqrt(len(a)) if len(a) > 1 else float("nan")
-            diff = b - a
-            dse = diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else float("nan")
-            lines.append(f"| {d} | {METHOD_NAMES[m]} | {len(keys)} | {a.mean():.2f} +- {se:.2f} | "
-                         f"{b.mean():.2f} | {diff.mean():+.2f} +- {dse:.2f} | "
-                         f"{'yes' if a.mean() - b.mean() > se else 'no'} |")
-    return "\n".join(lines)
-
-
-def mechanism(directory):
-    """Markdown, one line per Case II run of `directory`: the square, whether theta*
-    freezes after its first step there, the escape generation, the population's behaviour
-    spread (weights.behaviour_spread) at generations 1, 50, 100 and 300, the first
-    generation some feature's spread (weights.feature_spread; older files: the first
-    move's y) fell below COLLAPSED, the spread of the first move in y at 1 and 100, and
-    the last layer's pre-activation (y) at the start at generations 1, 100 and the last."""
-    def at(xs, g):
-        return xs[g - 1] if len(xs) >= g else None
-
-    def fmt(x, spec=".4f"):
-        return "-" if x is None else format(x, spec)
-    lines = ["| file | square | trapped | escape gen | lowest return (gen) | spread g1 / 50 / 100 / 300 "
-             "| first gen collapsed | first-move sd y g1 / 100 | pre-act y g1 / 100 / last |",
-             "| --- |" + " ---: |" * 8]
-    for p in sorted(glob.glob(os.path.join(directory, "*.json"))):
-        r = json.load(open(p))
-        if "spread" not in r:
-            continue
-        sp, fm, pa = r["spread"], [v[1] for v in r["first_move_sd"]], [v[1] for v in r.get("start_preact", [])]
-        low = next((g + 1 for g, x in enumerate(r["feature_spread"]) if min(x) < COLLAPSED), None) \
-            if "feature_spread" in r else next((g + 1 for g, x in enumerate(fm) if x < COLLAPSED), None)
-        worst = int(np.argmin(r["returns"]))
-        lines.append(f"| {os.path.basename(p)} | ({r['square'][0]:.3f}, {r['square'][1]:.3f}) | "
-                     f"{'yes' if r['theta_star_trapped'] else 'no'} | {r['escape_generation'] or '-'} | "
-                     f"{r['returns'][worst]:.1f} ({worst + 1}) | "
-                     + " / ".join(fmt(at(sp, g)) for g in (1, 50, 100, 300)) + f" | {low or '-'} | "
-                     f"{fmt(at(fm, 1))} / {fmt(at(fm, 100))} | {fmt(at(pa, 1), '.2f')} / {fmt(at(pa, 100), '.2f')} / "
-                     f"{fmt(pa[-1] if pa else None, '.2f')} |")
-    return "\n".join(lines)
-
-
 def seed_list(text):
     """'0-9' -> [0, ..., 9]; '0,3,5' -> [0, 3, 5]."""
     out = []
@@ -632,10 +375,11 @@ def parse(argv):
 def main(argv=None):
     a = parse(sys.argv[1:] if argv is None else argv)
     if a.command == "paired":                 # paired BASE DIR...
-        print(paired(a.dirs[0], a.dirs[1:]))
+        print(escape_tables.paired(a.dirs[0], a.dirs[1:]))
         return 0
     if a.command in ("summary", "mechanism"):
-        print(summary(a.dirs) if a.command == "summary" else "\n\n".join(mechanism(d) for d in a.dirs))
+        print(escape_tables.summary(a.dirs) if a.command == "summary" else
+              "\n\n".join(escape_tables.mechanism(d) for d in a.dirs))
         return 0
     {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
     return 0

@@ -34,11 +34,12 @@ def finite(x):
     return x
 
 
-def write_json(path, obj):
-    """Strict JSON (non-finite numbers as null), atomically."""
+def write_json(path, obj, compact=False):
+    """Strict JSON (non-finite numbers as null), atomically; compact: on one line."""
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w") as fh:
-        json.dump(finite(obj), fh, indent=1, allow_nan=False)
+        json.dump(finite(obj), fh, allow_nan=False,
+                  **(dict(separators=(",", ":")) if compact else dict(indent=1)))
     os.replace(tmp, path)
 
 

@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 import escape
+import escape_tables
 import experiment
 import nes
 import pool
+import remedies
 import weights
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -95,7 +97,7 @@ def test_feature_spread_on_hand_made_populations():
 
 
 def test_diversity_restorer_doubles_while_collapsed_and_halves_back():
-    r = escape.DiversityRestorer(0.05, threshold=1e-3, k_max=3)
+    r = remedies.DiversityRestorer(0.05, threshold=1e-3, k_max=3)
     trap, apart = np.zeros((4, 3, 2)), np.zeros((4, 3, 2))
     trap[::2, :, 0] = 0.03                              # x differs, y coincides: collapsed in y
     apart[::2, :, :] = 0.1                              # both features differ
@@ -107,7 +109,7 @@ def test_diversity_restorer_doubles_while_collapsed_and_halves_back():
     for want in (0.2, 0.1, 0.05, 0.05):                 # behaviours differ: halves, floor sigma
         r.observe(apart)
         assert r.sigma(1) == pytest.approx(want)
-    assert escape.DiversityRestorer(0.05).k_max == 4
+    assert remedies.DiversityRestorer(0.05).k_max == 4
 
 
 def test_knn_weight_fn_archive_grows_with_theta_behaviours():
@@ -116,8 +118,8 @@ def test_knn_weight_fn_archive_grows_with_theta_behaviours():
         generations = 10                    # decay_n, decay_q: fractions of these
 
     b_star = np.zeros((3, 2))
-    rec = escape.RecordingEvaluator(None)
-    fn = escape.remedy_weight_fn("n", b_star, Sched(), "knn", evaluator=rec, k=1)
+    rec = remedies.RecordingEvaluator(None)
+    fn = remedies.remedy_weight_fn("n", b_star, Sched(), "knn", evaluator=rec, k=1)
     b = np.zeros((2, 3, 2))
     b[1, :, 1] = 0.2                                     # instance 1 is 0.2 from b*
     w0 = fn(0, np.zeros(2), b)
@@ -151,9 +153,9 @@ def test_adapt_without_remedy_is_nes_iwies_bit_for_bit(metric):
     theta, b_star = nes.init_theta(2, 2, rng), rng.uniform(-0.5, 0.5, (12, 2))
     with pool.Evaluator(experiment.env_factory("2", 12), workers=1) as ev:
         _, _, returns, _ = next(nes.iwies(ev, cfg.tasks, metric, cfg, cfg.seed, (theta, b_star)))
-        out = escape.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1))
+        out = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1))
         for remedy in ("sigma", "newref", "knn"):       # each remedy runs and records its telemetry
-            other = escape.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1), remedy)
+            other = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1), remedy)
             assert len(other["returns"]) == len(other["spread"]) == len(other["sigma"]) == len(other["start_preact"]) == 4
     assert out["returns"] == returns and out["stopped_early"] is False
     assert len(out["spread"]) == 4 and out["sigma"] == [cfg.sigma] * 4
@@ -163,7 +165,7 @@ def test_stop_on_escape_ends_the_run_at_the_escape():
     cfg = _tiny_cfg()
     theta = nes.init_theta(2, 2, np.random.default_rng(2))
     with pool.Evaluator(experiment.env_factory("2", 12), workers=1) as ev:
-        out = escape.adapt(cfg, ev, "n", theta, np.zeros((12, 2)), np.zeros(2), (0, 1, 1),
+        out = remedies.adapt(cfg, ev, "n", theta, np.zeros((12, 2)), np.zeros(2), (0, 1, 1),
                            stop_on_escape=True, level=-1e9)      # every return is above -1e9
     assert out["stopped_early"] and out["returns"] and len(out["returns"]) == 1
     assert out["escape_generation"] == 1
@@ -185,7 +187,7 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
     k = sum(json.load(open(c))["escape_generation"] is not None for c in cells if "_ca_" in c)
-    assert f"| CA | {k}/4 |" in escape.summary([str(out)])
+    assert f"| CA | {k}/4 |" in escape_tables.summary([str(out)])
 
 
 def test_newref_weights_measure_novelty_from_the_new_reference():
@@ -196,8 +198,8 @@ def test_newref_weights_measure_novelty_from_the_new_reference():
 
     b_star, b_new = np.zeros((3, 2)), np.full((3, 2), 0.5)     # old trace at 0, theta*'s new one at 0.5
     b = np.stack([np.zeros((3, 2)), np.full((3, 2), 0.5)])     # instance 0 as b*, instance 1 as theta* now
-    old = escape.remedy_weight_fn("n", b_star, Sched(), "none")(0, np.zeros(2), b)
-    new = escape.remedy_weight_fn("n", b_star, Sched(), "newref", b_new=b_new)(0, np.zeros(2), b)
+    old = remedies.remedy_weight_fn("n", b_star, Sched(), "none")(0, np.zeros(2), b)
+    new = remedies.remedy_weight_fn("n", b_star, Sched(), "newref", b_new=b_new)(0, np.zeros(2), b)
     assert old[1] > old[0] and new[0] > new[1]                 # the reference decides who is novel
     assert np.allclose(new, weights.novelty_weights(weights.novelty(b, b_new), 0.01))
 
@@ -208,6 +210,6 @@ def test_paired_compares_the_same_seeds(tmp_path):
         for seed, avg in enumerate(avgs):
             json.dump(dict(metric="n", seed=seed, average_return=avg),
                       open(tmp_path / name / f"case1_n_seed{seed}.json", "w"))
-    line = escape.paired(str(tmp_path / "base"), [str(tmp_path / "var")]).splitlines()[-1]
+    line = escape_tables.paired(str(tmp_path / "base"), [str(tmp_path / "var")]).splitlines()[-1]
     # base -20 +- 5.77 (sd 10 / sqrt 3); differences -1, 0, -5: mean -2, se = sd(-1, 0, -5) / sqrt(3) = 1.53
     assert "| 3 | -20.00 +- 5.77 | -22.00 | -2.00 +- 1.53 | no |" in line

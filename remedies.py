@@ -1,0 +1,163 @@
+"""Beyond the paper: remedies for Case II's first-step trap, and one adaptation with them.
+
+Where theta* freezes after its first step (docs/case2.md), every instance of the
+population stops at the same point and the paper's novelty (eq. (14) against
+b(pi_theta*) in the old environment) has nothing to weight.  Each remedy is an option
+of escape.py (`--remedy`); none changes run.py's defaults:
+
+  none    the paper's novelty;
+  newref  novelty against theta*'s behaviour in the *new* environment (where it freezes);
+  knn     NS-ES novelty: mean distance to the k = 10 nearest of an archive holding b* and
+          the unperturbed theta's behaviour of every past generation (weights.knn_novelty);
+  sigma   the paper's novelty, and while the population's behaviours coincide (the spread
+          of some behaviour feature, weights.feature_spread, < COLLAPSED) sigma doubles each
+          generation (up to 16 sigma), halving back towards sigma once they differ;
+  sigma+newref  both.
+
+`adapt` runs one adaptation as change 1 of nes.iwies does (remedy 'none' gives its
+returns bit for bit) and records what the escape study reads: the population's spread,
+sigma, the first move's spread and the policy's pre-activation at the start.
+"""
+import numpy as np
+
+import experiment
+import nes
+import weights
+from tables import ESCAPED as ESCAPE_LEVEL, first_above
+
+COLLAPSED = 1e-3          # feature spread (weights.feature_spread) below which behaviours "coincide" in that feature
+REMEDIES = ("none", "newref", "knn", "sigma", "sigma+newref")
+
+
+class DiversityRestorer:
+    """Raise sigma while the population's behaviours coincide, then return to sigma.
+
+    observe(b) after each generation: when the smallest weights.feature_spread(b) is below
+    threshold (the instances coincide in some feature of their behaviour) the level k
+    rises by one (at most k_max), else falls by one (at least 0); sigma(g) = sigma0 * 2^k.
+    In Case II's trap only y coincides (every instance stops at y = -0.4; x still differs
+    by 2-3 cm), so a detector on whole traces (weights.behaviour_spread) would not fire;
+    tanh's input for y is about 4.4 there, and only sigma >= 0.4 moves the first step's y.  A per-generation sigma for nes.evolve(sigma_fn=...): eq. (13) divides
+    by the sigma that drew the perturbations, so each step stays an unbiased estimate of
+    the gradient of the (wider) Gaussian smoothing."""
+
+    def __init__(self, sigma0, threshold=COLLAPSED, k_max=4):
+        self.sigma0, self.threshold, self.k_max, self.k = sigma0, threshold, k_max, 0
+
+    def observe(self, b):
+        collapsed = weights.feature_spread(b).min() < self.threshold
+        self.k = min(self.k + 1, self.k_max) if collapsed else max(self.k - 1, 0)
+
+    def sigma(self, g):
+        return self.sigma0 * 2.0 ** self.k
+
+
+class RecordingEvaluator:
+    """A pool.Evaluator that remembers the behaviour of the unperturbed theta of the last
+    evaluate() (the archive of the knn remedy holds these)."""
+
+    def __init__(self, evaluator):
+        self.inner, self.last_b_theta = evaluator, None
+
+    def evaluate(self, theta, task, keys, sigma, seed=None):
+        r, b_theta, f, b = self.inner.evaluate(theta, task, keys, sigma, seed)
+        self.last_b_theta = b_theta
+        return r, b_theta, f, b
+
+
+def start_preactivation(theta, obs):
+    """The last layer's input to tanh (the policy's action before tanh and the bound) at
+    observation `obs`: |value| >~ 3 means tanh is saturated there, and a perturbation of
+    sigma hardly moves the action."""
+    layers = nes.unflatten(theta, 2, 2)
+    x = np.asarray(obs, dtype=float)
+    for W, b in layers[:-1]:
+        x = np.maximum(x @ W + b, 0.0)
+    W, b = layers[-1]
+    return (x @ W + b).tolist()
+
+
+def remedy_weight_fn(metric, b_star, schedule, remedy, b_new=None, evaluator=None, k=10):
+    """The weight_fn(g, f, b) of `metric` ('n' or 'mix'; 'ca', 'fs': None) with the
+    remedy's novelty.  'none' and 'sigma': weights.make_weight_fn unchanged; 'newref'
+    (and 'sigma+newref'): novelty against b_new, theta*'s behaviour in the new
+    environment; 'knn': novelty = weights.knn_novelty against an archive that starts
+    as [b_star] and gains the unperturbed theta's behaviour each generation (read from
+    a RecordingEvaluator), then weighted by eq. (15) or the authors' mixing."""
+    if remedy in ("none", "sigma"):
+        return weights.make_weight_fn(metric, b_star, schedule)
+    if remedy in ("newref", "sigma+newref"):
+        return weights.make_weight_fn(metric, b_new, schedule)
+    if remedy != "knn":
+        raise ValueError(f"unknown remedy {remedy!r}")
+    if metric in ("fs", "ca"):
+        return None
+    archive = [np.asarray(b_star, dtype=float)]
+    rho_n, rho_q = weights.temperatures(schedule)
+
+    def weight_fn(g, f, b):
+        if evaluator.last_b_theta is not None and g > 0:
+            archive.append(evaluator.last_b_theta)
+        N = weights.knn_novelty(b, np.array(archive), k)
+        if metric == "n":
+            return weights.novelty_weights(N, rho_n(g))
+        return weights.product_mixing_weights(N, weights.quality(f), rho_n(g), rho_q(g))
+    return weight_fn
+
+
+# ---------------------------------------------------------------- one adaptation
+class _Escaped(Exception):
+    pass
+
+
+def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="none",
+          stop_on_escape=False, level=ESCAPE_LEVEL):
+    """Adapt theta* to `task` with `metric` and `remedy`, as change 1 of nes.iwies does
+    (same keys, same schedule from cfg; remedy 'none' gives its returns bit for bit).
+
+    Returns a dict: returns (per generation), escape_generation, stopped_early, spread
+    (weights.behaviour_spread per generation), sigma (per generation), first_move_sd
+    (standard deviation over the population of the first move's x and y), start_preact
+    (start_preactivation of theta at the start, per generation; navigation only)."""
+    if metric == "fs":
+        env = evaluator.env
+        theta_star = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                                    np.random.default_rng([seed_key[0], 2, seed_key[2]]))
+    b_new = None
+    if "newref" in remedy:
+        env = experiment.env_factory(cfg.case, cfg.horizon)()
+        env.set_task(task)
+        _, b_new = nes.rollout(env, theta_star, seed=nes.reset_seed(seed_key, 0))
+    rec = RecordingEvaluator(evaluator)
+    weight_fn = remedy_weight_fn(metric, b_star, cfg, remedy, b_new, rec)
+    restorer = DiversityRestorer(cfg.sigma) if "sigma" in remedy.split("+") else None
+    out = dict(returns=[], spread=[], feature_spread=[], sigma=[], first_move_sd=[], start_preact=[])
+    start = evaluator.env.reset(seed=0)[0]
+
+    def monitor(g, info):
+        out["start_preact"].append(start_preactivation(info["theta"], start))
+
+    def weighted(g, f, b):
+        out["spread"].append(weights.behaviour_spread(b))
+        out["feature_spread"].append(weights.feature_spread(b).tolist())
+        out["sigma"].append(cfg.sigma if restorer is None else restorer.sigma(g))
+        out["first_move_sd"].append(np.std(b[:, 1] - b[:, 0], axis=0).tolist())
+        w = np.ones(len(f)) if weight_fn is None else weight_fn(g, f, b)
+        if restorer is not None:
+            restorer.observe(b)
+        return w
+
+    def progress(g, r):
+        out["returns"].append(float(r))
+        if stop_on_escape and r > level:
+            raise _Escaped
+
+    try:
+        nes.evolve(rec, theta_star, task, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, seed_key,
+                   weight_fn=weighted, progress=progress, fitness=cfg.fitness, monitor=monitor,
+                   sigma_fn=None if restorer is None else restorer.sigma)
+        out["stopped_early"] = False
+    except _Escaped:
+        out["stopped_early"] = True
+    out["escape_generation"] = first_above(out["returns"], level)
+    return out
