@@ -4,7 +4,6 @@
     python tables.py --runs results/navigation/case2/defaults     # one line per run
     python tables.py --runs --above -10 results/navigation/case1/defaults
     python tables.py --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
-    python tables.py --claims 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
     python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
 Reads every `case*_*_change*_seed*.json` that run.py (experiment.py) wrote under the given directories and
@@ -18,7 +17,8 @@ over the first 50 generations (median novelty range and largest weight); then on
 per method: mean first and final return, and how many runs got above the level.
 
 `paper_table`, `paper_figure` and `runtime_table` lay the results of run.py's protocol
-(`--table N`, `--figure N`) out as the paper's Tables II-VII and Figs. 3, 4, 5, 7, 9, 10.
+(`--table N`, `--figure N`) out as the paper's Tables II-VII and Figs. 3, 4, 5, 7, 9, 10;
+claims.py checks the paper's claims on them.
 """
 import glob
 import os
@@ -114,6 +114,12 @@ def collect(directory, keep=None):
     return cells
 
 
+def escapes(results, method, level=ESCAPED):
+    """(runs whose return ever passed `level`, runs) of a method: Case II's escape count."""
+    xs = [first_above(r["returns"], level) is not None for r in results if r["metric"] == method]
+    return sum(xs), len(xs)
+
+
 def escape_note(results, case, metric):
     """', k/n escaped' for a Case II cell (runs whose return passed ESCAPED), else ''."""
     if case != "2":
@@ -183,6 +189,21 @@ def per_run(results, method, key=lambda r: r["average_return"]):
         if r["metric"] == method and key(r) is not None:
             runs.setdefault((run_of(r), r.get("change", 1)), []).append(key(r))
     return [float(np.mean(v)) for _, v in sorted(runs.items())], sum(map(len, runs.values()))
+
+
+def paired_difference(results, a, b):
+    """Mean and standard error of (a - b) over the environment changes both methods ran
+    (each change's mean over its seeds; the same changes and seeds, so the noise they
+    share cancels), and how many changes."""
+    def by_run(m):
+        runs = {}
+        for r in results:
+            if r["metric"] == m and r["average_return"] is not None:
+                runs.setdefault((run_of(r), r.get("change", 1)), []).append(r["average_return"])
+        return {k: np.mean(v) for k, v in runs.items()}
+    ra, rb = by_run(a), by_run(b)
+    diffs = [ra[k] - rb[k] for k in sorted(set(ra) & set(rb))]
+    return (*mean_se(diffs), len(diffs)) if diffs else (float("nan"), float("nan"), 0)
 
 
 def count_diverged(results, method):
@@ -336,66 +357,6 @@ def runtime_table(root, methods=("ca", "n", "qu", "mix")):
     return "\n".join(lines)
 
 
-def escapes(results, method, level=ESCAPED):
-    """(runs whose return ever passed `level`, runs) of a method: Case II's escape count."""
-    xs = [first_above(r["returns"], level) is not None for r in results if r["metric"] == method]
-    return sum(xs), len(xs)
-
-
-def claims(where, runtime=None):
-    """The paper's qualitative claims, each checked on our results and stated as held or
-    not, with the numbers that decide it.  where: {tag: directory} (see column_dirs);
-    runtime: Table V's root (runtime_table), if measured."""
-    dirs = column_dirs(where, list(where) if isinstance(where, dict) else [])
-    res = {tag: load(d) for tag, d in dirs.items()}
-    mean = {tag: {m: float(np.mean(per_run(rs, m)[0])) for m in METHOD_NAMES if per_run(rs, m)[0]}
-            for tag, rs in res.items()}
-    se = {tag: {m: mean_se(per_run(rs, m)[0])[1] for m in mean[tag]} for tag, rs in res.items()}
-    out = []
-
-    def say(held, text):
-        out.append(f"- {'HELD' if held else 'NOT HELD'}: {text}")
-    for tag, ms in mean.items():
-        if "mix" in ms and len(ms) > 1:
-            best = max(ms, key=ms.get)
-            say(best == "mix", f"{case_name(tag)}: IW-IES-Mix has the best average return "
-                f"(Mix {ms['mix']:.2f}; the best: {METHOD_NAMES[best]} {ms[best]:.2f})")
-    if "2" in res:
-        rates = {m: escapes(res["2"], m) for m in ("n", "mix", "ca", "qu", "fs") if m in mean["2"]}
-        ci = {m: wilson_interval(*rates[m]) for m in rates}
-        novel = [ci[m][0] for m in ("n", "mix") if m in rates]
-        plain = [ci[m][1] for m in ("ca", "qu", "fs") if m in rates]
-        if novel and plain:
-            say(min(novel) > max(plain),
-                "Case 2: the novelty variants escape the square, CA / -Qu / FS do not (runs whose "
-                f"return passed {ESCAPED:g}, Wilson 95% interval; held if every novelty variant's "
-                "interval lies above every other's: " + ", ".join(
-                    f"{METHOD_NAMES[m]} {a}/{n} [{ci[m][0]:.2f}, {ci[m][1]:.2f}]"
-                    for m, (a, n) in rates.items()) + ")")
-    for tag, ms in mean.items():
-        if tag in ("1", *ROBOTS) and all(m in ms for m in ("fs", "ca", "qu", "mix")):
-            close = abs(ms["qu"] - ms["mix"]) <= 2 * max(se[tag]["qu"], se[tag]["mix"])
-            order = min(ms["qu"], ms["mix"]) > ms["ca"] > ms["fs"]
-            say(close and order, f"{case_name(tag)}: -Qu close to -Mix (within two standard errors) "
-                f"and both beat CA, which beats FS (Qu {ms['qu']:.2f} +- {se[tag]['qu']:.2f}, Mix "
-                f"{ms['mix']:.2f} +- {se[tag]['mix']:.2f}, CA {ms['ca']:.2f}, FS {ms['fs']:.2f})")
-    if runtime:
-        secs = {}
-        for d in sorted(glob.glob(os.path.join(runtime, "workers*"))):
-            for r in load(d):
-                secs.setdefault(int(os.path.basename(d)[7:]), {})[r["metric"]] = r["seconds"]
-        worst = max(abs(s[m] / s["ca"] - 1) for s in secs.values() for m in s if "ca" in s)
-        say(worst <= 0.1, f"Table V: weighting costs no measurable runtime (largest difference "
-            f"from CA at the same worker count: {100 * worst:.0f}%; held if <= 10%)")
-    if "1" in mean and "1-disc" in mean:
-        gaps = [mean[t]["mix"] - max(v for m, v in mean[t].items() if m in BASE)
-                for t in ("1", "1-disc") if "mix" in mean[t] and any(m in BASE for m in mean[t])]
-        if len(gaps) == 2:
-            say(gaps[1] > gaps[0], "Table III: IW-IES's lead over the best baseline grows with "
-                f"discrepancy ({gaps[0]:+.2f} without, {gaps[1]:+.2f} with)")
-    return "\n".join(out)
-
-
 def _pairs(args):
     return dict(a.split("=", 1) for a in args)
 
@@ -406,9 +367,6 @@ if __name__ == "__main__":
         sys.exit(__doc__)
     if args[0] == "--table":               # --table N TAG=DIR ...
         print(paper_table(int(args[1]), _pairs(args[2:])))
-    elif args[0] == "--claims":            # --claims TAG=DIR ... [table5=DIR]
-        pairs = _pairs(args[1:])
-        print(claims({t: d for t, d in pairs.items() if t != "table5"}, pairs.get("table5")))
     elif args[0] == "--figure":            # --figure N OUT.png TAG=DIR ...
         print(f"{paper_figure(int(args[1]), _pairs(args[3:]), args[2])} panels saved to {args[2]}")
     elif args[0] != "--runs":

@@ -23,8 +23,8 @@ robots="swimmer=$loco/swimmer hopper=$loco/hopper halfcheetah=$loco/halfcheetah"
   echo "\`python run.py --table 5 --out results\` (run with every other job on the machine frozen)"; echo
   tail -n +3 results/protocol/table5/table5.md
   echo; echo "## The paper's claims, checked"; echo
-  echo "\`python tables.py --claims $c1 $c2 $c3 $disc $robots table5=results/protocol/table5\`"; echo
-  python tables.py --claims $c1 $c2 $c3 $disc $robots table5=results/protocol/table5
+  echo "\`python claims.py $c1 $c2 $c3 $disc $robots table5=results/protocol/table5\`"; echo
+  python claims.py $c1 $c2 $c3 $disc $robots table5=results/protocol/table5
 } > "$out/tables.md"
 python tables.py --figure 3 "$out/figure3.png" $c1 $c2
 python tables.py --figure 4 "$out/figure4.png" $disc

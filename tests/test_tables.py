@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+import claims
 import tables
 
 
@@ -93,10 +94,12 @@ def test_claims_held_or_not_on_hand_made_results(tmp_path):
     for run in range(10):      # N escapes 10/10, Mix 8/10, the others never
         for metric, escaped in [("n", True), ("mix", run > 1), ("ca", False), ("qu", False), ("fs", False)]:
             _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
-    text = tables.claims({"1": str(d1), "2": str(d2)})
+    text = claims.claims({"1": str(d1), "2": str(d2)})
     assert "- HELD: Case 1: IW-IES-Mix has the best" in text
     assert "- HELD: Case 1: -Qu close to -Mix" in text
-    assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text      # N averages higher
+    # N averages higher (-50.0 against -55.9), but over 10 changes the paired difference
+    # (-5.90 +- 3.93) is within two standard errors
+    assert "- UNDECIDED: Case 2: IW-IES-Mix has the best" in text and "difference -5.90 +- 3.93" in text
     # Wilson 95%: 8/10 is [0.49, 0.94], 0/10 is [0, 0.28]: apart, so held
     assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 8/10 [0.49, 0.94]" in text
     assert "CA 0/10 [0.00, 0.28]" in text
@@ -104,9 +107,12 @@ def test_claims_held_or_not_on_hand_made_results(tmp_path):
     for run in range(10, 12):  # CA escapes twice: 2/12 is [0.05, 0.45], above Mix's 8/12 low (0.39)
         for metric, escaped in [("n", True), ("mix", False), ("ca", True), ("qu", False), ("fs", False)]:
             _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
-    assert "- NOT HELD: Case 2: the novelty variants escape" in tables.claims({"2": str(d2)})
+    text = claims.claims({"2": str(d2)})
+    assert "- NOT HELD: Case 2: the novelty variants escape" in text
+    # N (-50 on all 12) now beats Mix (-79.5 on 4 of 12): -9.83 +- 4.19, beyond two errors
+    assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text and "difference -9.83 +- 4.19" in text
     _result(d1, "fs", 9, 9, [20.0, 20.0])                               # FS now beats CA
-    assert "- NOT HELD: Case 1: -Qu close to -Mix" in tables.claims({"1": str(d1)})
+    assert "- NOT HELD: Case 1: -Qu close to -Mix" in claims.claims({"1": str(d1)})
 
 
 def test_protocol_columns_cover_every_table_once():
