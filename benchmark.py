@@ -6,7 +6,7 @@
     python benchmark.py --shares --cases    # where a rollout's time goes, per environment
     python benchmark.py --ray halfcheetah --cases   # Ray's Pool against multiprocessing's
     python benchmark.py --machine --cases   # noise table, parallel slowdown, GIL switch interval
-    python benchmark.py --protocol --cases  # CPU-hours of the paper's whole protocol
+    python benchmark.py --protocol --cases  # CPU-hours of the paper's whole protocol (cost.py)
 
 Prints, per case, worker count and path (lockstep: pool.rollouts, the default; readable:
 nes.rollout per episode, Evaluator(lockstep=False)), seconds per generation of nes.evolve
@@ -36,6 +36,7 @@ import types
 
 import numpy as np
 
+import cost
 import envs_nav
 import nes
 import pool
@@ -222,11 +223,7 @@ def timed_module(module, name, clock):
     return stand_in
 
 
-def make_env_of(name):
-    if str(name).isdigit():
-        return functools.partial(envs_nav.make, int(name))
-    import envs_mujoco
-    return functools.partial(envs_mujoco.make, name)
+make_env_of = cost.make_env_of
 
 
 def rollout_shares(name, lockstep, K=9, repeats=5):
@@ -296,28 +293,6 @@ def ray_against_mp(robot, generations, rounds=3):
     ray.shutdown()
 
 
-def _rollouts_alone(args):
-    """ms per rollout of a fixed theta in `name` (a case or robot), n rollouts in this process."""
-    name, n = args
-    env = make_env_of(name)()
-    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
-                           np.random.default_rng(0))
-    env.set_task(env.sample_task(np.random.default_rng(1)))
-    start = time.perf_counter()
-    for _ in range(n):
-        nes.rollout(env, theta, 0)
-    return (time.perf_counter() - start) / n * 1e3
-
-
-def two_process_slowdown(name, n):
-    """(ms per rollout alone, ms per rollout in each of two processes at once)."""
-    import multiprocessing
-    alone = _rollouts_alone((name, n))
-    with multiprocessing.get_context("fork").Pool(2) as pool:
-        both = pool.map(_rollouts_alone, [(name, n)] * 2)
-    return alone, float(np.mean(both))
-
-
 def machine(repeats=3):
     """The three facts docs/speed.md rests on, measured here."""
     import sys
@@ -333,7 +308,7 @@ def machine(repeats=3):
     table = (time.perf_counter() - start) / n * 1e6
     print(f"one perturbation (d = 17,154): {fresh:.0f} us of fresh normals, {table:.1f} us from the table")
     for name, n in (("1", 200), ("halfcheetah", 40)):
-        alone, both = two_process_slowdown(name, n)
+        alone, both = cost.two_process_slowdown(name, n)
         label = "Case I" if name == "1" else name
         print(f"{label} rollout: {alone:.2f} ms in one process alone, "
               f"{both:.2f} ms each in two at once ({both / alone - 1:+.0%}); at most "
@@ -353,100 +328,6 @@ def machine(repeats=3):
                 print(f"2 workers, GIL switch interval {interval * 1e3:.0f} ms: evaluate "
                       f"{wall * 1e3:.2f} ms, {1 - np.mean(ev.busy_seconds) / wall:.1%} of it "
                       "outside the slowest worker's evaluation")
-
-
-# ---------------------------------------------------------------- the whole protocol
-# Tables II-VII: (case tag, methods), 10 environment changes x 3 seeds each (tables.TABLES);
-# '1-disc' is Table III's discrepancy study (IW-IES-Mix and the four baselines).
-PROTOCOL = tables.protocol_columns()        # [(case tag, methods)], e.g. ("1-disc", BASE + ["mix"])
-
-
-def cpu_per_episode(name, policy=nes.mlp_policy, init=nes.init_theta, n=20):
-    """(CPU seconds per full-length episode, the fraction of the horizon a random theta's
-    episodes last).  Process time, what a CPU-hour counts.  A random Hopper falls within
-    about 30 of the 100 steps, a trained one runs the horizon: the cost is per step times H."""
-    env = make_env_of(name)()
-    theta = init(env.observation_space.shape[0], env.action_space.shape[0], np.random.default_rng(0))
-    nes.rollout(env, theta, 0, policy)
-    steps, start = 0, time.process_time()
-    for i in range(n):
-        nes.rollout(env, theta, i, policy)
-        steps += env.t
-    per_step = (time.process_time() - start) / steps
-    return per_step * env.horizon, steps / (n * env.horizon)
-
-
-def cpu_per_generation(name, generations):
-    """CPU seconds per generation of the lockstep path at 1 worker, pop 16."""
-    env = make_env_of(name)()
-    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
-                           np.random.default_rng(0))
-    task = env.sample_task(np.random.default_rng(1))
-    with pool.Evaluator(make_env_of(name)) as ev:
-        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0))
-        start = time.process_time()
-        nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0))
-        return (time.process_time() - start) / (generations + 1 / 17)
-
-
-def method_cpu_seconds(method, P, G, gen, episode, hist_episode, changes=10, pop=16):
-    """CPU seconds of one seed of `method` on one case (see run.py and baselines.py):
-    IW-IES: pre-train P generations (shared by the five variants, counted with each here
-    and removed by protocol()), then G per change; the baselines pre-train G generations
-    over the distribution, then G per change from the universal policy.  SO-CMA's search
-    and ES-MAML's meta-training run the readable path: 16 and m (m + 1) + 1 = 273 episodes
-    a generation; Hist is the LSTM, every episode on the readable path."""
-    if method in tables.IWIES:
-        return P * gen + changes * G * gen
-    if method == "robust":
-        return G * gen + changes * G * gen
-    if method == "so-cma":
-        return G * gen + changes * G * pop * episode
-    if method == "hist":
-        return (1 + changes) * G * (pop + 1) * hist_episode
-    if method == "es-maml":
-        return G * (pop * (pop + 1) + 1) * episode + changes * G * gen
-    raise ValueError(method)
-
-
-def protocol(generations, seeds=3, cluster=64):
-    """CPU-hours of Tables II-VII at the paper's generation counts (config.CASE_DEFAULTS),
-    from per-generation and per-episode CPU costs measured here, and wall-clock on this
-    machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
-    import baselines
-    import config
-    print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
-          " all at full length (H steps an episode)")
-    cost = {}
-    for case in sorted({c.replace("-disc", "") for c, _ in PROTOCOL}, key=str):
-        ep, lasts = cpu_per_episode(case)
-        gen = cpu_per_generation(case, generations) / lasts        # full-length episodes too
-        hist, _ = cpu_per_episode(case, baselines.hist_policy, baselines.init_hist, n=5)
-        cost[case] = gen, ep, hist
-        note = f", scaled from random-theta episodes of {lasts:.0%} of H" if lasts < 1 else ""
-        print(f"{case:>11}: {gen * 1e3:8.2f} ms/gen {ep * 1e3:8.3f} ms/episode {hist * 1e3:8.2f} ms/Hist episode"
-              f" (Hist {hist / ep:.0f}x{note})")
-    total, longest, rows = 0.0, 0.0, []
-    for tag, methods in PROTOCOL:
-        case = tag.replace("-disc", "")
-        d = config.CASE_DEFAULTS[case]
-        P, G = d["pretrain_generations"], d["generations"]
-        secs = {m: method_cpu_seconds(m, P, G, *cost[case]) for m in methods}
-        shared = (len([m for m in methods if m in tables.IWIES]) - 1) * P * cost[case][0]
-        per_seed = sum(secs.values()) - shared           # one pre-training for the IW-IES variants
-        longest = max(longest, max(secs.values()))
-        total += seeds * per_seed
-        rows.append((tag, P, G, per_seed))
-    print(f"\n{'case':>11} {'P':>5} {'G':>5}  CPU-hours for {seeds} seeds x 10 changes")
-    for tag, P, G, per_seed in rows:
-        print(f"{tag:>11} {P:5d} {G:5d}  {seeds * per_seed / 3600:8.2f}")
-    alone, both = two_process_slowdown("1", 100)
-    print(f"{'all':>11} {'':>5} {'':>5}  {total / 3600:8.2f} CPU-hours")
-    slow = max(1.0, both / alone)          # a faster second process is this machine's noise
-    print(f"this machine, 2 runs at once ({both / alone - 1:+.0%} each, counted as {slow - 1:+.0%}): "
-          f"{total * slow / 2 / 3600:.1f} h wall-clock")
-    print(f"{cluster} cores, one run per core: {max(total / cluster, longest) / 3600:.2f} h wall-clock "
-          f"(the longest single run, one method and seed: {longest / 3600:.2f} h, bounds it)")
 
 
 def main():
@@ -474,7 +355,7 @@ def main():
     if args.ray:
         ray_against_mp(args.ray, max(5, args.generations // 5), args.rounds)
     if args.protocol:
-        protocol(max(5, args.generations // 5))
+        cost.estimate(max(5, args.generations // 5))
     if args.robots:
         robots(args.robots, args.workers, max(5, args.generations // 5), args.rounds)
     if not args.cases:

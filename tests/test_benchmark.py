@@ -2,6 +2,7 @@
 import numpy as np
 
 import benchmark
+import cost
 
 
 def test_interleaved_calls_each_timer_once_per_round_in_turn():
@@ -22,11 +23,11 @@ def test_speedup_is_the_median_of_per_round_ratios():
 def test_protocol_cost_formulas():
     P, G, pop = 500, 200, 16
     # ES-MAML meta-trains on m (m + 1) + 1 = 273 readable episodes a generation
-    assert benchmark.method_cpu_seconds("es-maml", P, G, 0.0, 1.0, 0.0, changes=0) == G * 273
-    # an IW-IES variant: its pre-training, then G generations per change
-    assert benchmark.method_cpu_seconds("mix", P, G, 1.0, 0.0, 0.0, changes=10) == P + 10 * G
+    assert cost.method_cpu_seconds("es-maml", P, G, 0.0, 1.0, 0.0, changes=0) == G * 273
+    # an IW-IES variant: every (change, seed) job pre-trains its own theta*, then adapts G
+    assert cost.method_cpu_seconds("mix", P, G, 1.0, 0.0, 0.0, changes=10) == 10 * (P + G)
     # Hist: the universal policy and each change, every one of m + 1 episodes the LSTM
-    assert benchmark.method_cpu_seconds("hist", P, G, 0.0, 0.0, 1.0, changes=2) == 3 * G * (pop + 1)
+    assert cost.method_cpu_seconds("hist", P, G, 0.0, 0.0, 1.0, changes=2) == 3 * G * (pop + 1)
 
 
 def test_timed_module_times_one_function_and_passes_the_rest_through():

@@ -1,0 +1,237 @@
+"""What the paper's protocol costs: estimated from measured per-generation costs, and
+measured from what the protocol's runs left on disk.
+
+    python cost.py                        # measured: results/protocol/table*.log and its results files
+    python cost.py --estimate             # estimated (run it on an idle machine; benchmark.py --protocol)
+
+The estimate: Tables II-VII, every column of tables.TABLES with all its methods, 10
+environment changes x 3 seeds, the per-case generation counts of config.CASE_DEFAULTS,
+from CPU seconds per generation and per episode measured here (process time, 1 worker).
+
+Measured, per table and column:
+- job seconds: the wall-clock of each finished job as the protocol logged it ("[i/n] ...
+  (N s)"): pre-training, the universal policies and every method's adaptation of one
+  (run, seed).  Each job runs on one worker, two at once on a 2-core machine, so the sum
+  is the CPU time (within the slowdown of two processes sharing the machine).
+- adaptation seconds: the sum of the results files' `seconds` (adaptation only).
+- wall-clock: per table, the time between its log's "== Table N" line and its last
+  finished job, summed over the sessions that ran it (what a stopped session was running
+  is lost and not counted).
+"""
+import argparse
+import functools
+import glob
+import json
+import os
+import re
+import time
+from collections import defaultdict
+from datetime import datetime
+
+import numpy as np
+
+import envs_nav
+import nes
+import pool
+import tables
+
+
+def make_env_of(name):
+    """The environment builder of a case ('1', '2', '3') or robot name."""
+    if str(name).isdigit():
+        return functools.partial(envs_nav.make, int(name))
+    import envs_mujoco
+    return functools.partial(envs_mujoco.make, name)
+
+
+def _rollouts_alone(args):
+    """ms per rollout of a fixed theta in `name` (a case or robot), n rollouts in this process."""
+    name, n = args
+    env = make_env_of(name)()
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng(0))
+    env.set_task(env.sample_task(np.random.default_rng(1)))
+    start = time.perf_counter()
+    for _ in range(n):
+        nes.rollout(env, theta, 0)
+    return (time.perf_counter() - start) / n * 1e3
+
+
+def two_process_slowdown(name, n):
+    """(ms per rollout alone, ms per rollout in each of two processes at once)."""
+    import multiprocessing
+    alone = _rollouts_alone((name, n))
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        both = pool.map(_rollouts_alone, [(name, n)] * 2)
+    return alone, float(np.mean(both))
+
+
+
+# ---------------------------------------------------------------- the estimate
+# Tables II-VII: (case tag, methods), 10 environment changes x 3 seeds each (tables.TABLES);
+# '1-disc' is Table III's discrepancy study (IW-IES-Mix and the four baselines).
+PROTOCOL = tables.protocol_columns()        # [(case tag, methods)], e.g. ("1-disc", BASE + ["mix"])
+
+
+def cpu_per_episode(name, policy=nes.mlp_policy, init=nes.init_theta, n=20):
+    """(CPU seconds per full-length episode, the fraction of the horizon a random theta's
+    episodes last).  Process time, what a CPU-hour counts.  A random Hopper falls within
+    about 30 of the 100 steps, a trained one runs the horizon: the cost is per step times H."""
+    env = make_env_of(name)()
+    theta = init(env.observation_space.shape[0], env.action_space.shape[0], np.random.default_rng(0))
+    nes.rollout(env, theta, 0, policy)
+    steps, start = 0, time.process_time()
+    for i in range(n):
+        nes.rollout(env, theta, i, policy)
+        steps += env.t
+    per_step = (time.process_time() - start) / steps
+    return per_step * env.horizon, steps / (n * env.horizon)
+
+
+def cpu_per_generation(name, generations):
+    """CPU seconds per generation of the lockstep path at 1 worker, pop 16."""
+    env = make_env_of(name)()
+    theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
+                           np.random.default_rng(0))
+    task = env.sample_task(np.random.default_rng(1))
+    with pool.Evaluator(make_env_of(name)) as ev:
+        nes.evolve(ev, theta, task, 2, 1e-3, 0.05, 16, (0, 1, 0))
+        start = time.process_time()
+        nes.evolve(ev, theta, task, generations, 1e-3, 0.05, 16, (0, 1, 0))
+        return (time.process_time() - start) / (generations + 1 / 17)
+
+
+def method_cpu_seconds(method, P, G, gen, episode, hist_episode, changes=10, pop=16):
+    """CPU seconds of one seed of `method` on one case (see run.py and baselines.py):
+    IW-IES: every (change, seed) job pre-trains its own theta*_1 (its --seed is r + 1000 s),
+    P generations (shared by the five variants of a job, counted with each here and removed
+    by estimate()), then adapts G; the baselines pre-train G generations over the
+    distribution once per seed (the universal policy, --universal-seed s), then G per change.  SO-CMA's search
+    and ES-MAML's meta-training run the readable path: 16 and m (m + 1) + 1 = 273 episodes
+    a generation; Hist is the LSTM, every episode on the readable path."""
+    if method in tables.IWIES:
+        return changes * (P + G) * gen
+    if method == "robust":
+        return G * gen + changes * G * gen
+    if method == "so-cma":
+        return G * gen + changes * G * pop * episode
+    if method == "hist":
+        return (1 + changes) * G * (pop + 1) * hist_episode
+    if method == "es-maml":
+        return G * (pop * (pop + 1) + 1) * episode + changes * G * gen
+    raise ValueError(method)
+
+
+def estimate(generations, seeds=3, changes=10, cluster=64):
+    """CPU-hours of Tables II-VII at the paper's generation counts (config.CASE_DEFAULTS),
+    from per-generation and per-episode CPU costs measured here, and wall-clock on this
+    machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
+    import baselines
+    import config
+    print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
+          " all at full length (H steps an episode)")
+    cost = {}
+    for case in sorted({c.replace("-disc", "") for c, _ in PROTOCOL}, key=str):
+        ep, lasts = cpu_per_episode(case)
+        gen = cpu_per_generation(case, generations) / lasts        # full-length episodes too
+        hist, _ = cpu_per_episode(case, baselines.hist_policy, baselines.init_hist, n=5)
+        cost[case] = gen, ep, hist
+        note = f", scaled from random-theta episodes of {lasts:.0%} of H" if lasts < 1 else ""
+        print(f"{case:>11}: {gen * 1e3:8.2f} ms/gen {ep * 1e3:8.3f} ms/episode {hist * 1e3:8.2f} ms/Hist episode"
+              f" (Hist {hist / ep:.0f}x{note})")
+    total, longest, rows = 0.0, 0.0, []
+    for tag, methods in PROTOCOL:
+        case = tag.replace("-disc", "")
+        d = config.CASE_DEFAULTS[case]
+        P, G = d["pretrain_generations"], d["generations"]
+        secs = {m: method_cpu_seconds(m, P, G, *cost[case], changes=changes) for m in methods}
+        shared = (len([m for m in methods if m in tables.IWIES]) - 1) * changes * P * cost[case][0]
+        per_seed = sum(secs.values()) - shared           # one pre-training for the IW-IES variants
+        longest = max(longest, max(secs.values()))
+        total += seeds * per_seed
+        rows.append((tag, P, G, per_seed))
+    print(f"\n{'case':>11} {'P':>5} {'G':>5}  CPU-hours for {seeds} seeds x 10 changes")
+    for tag, P, G, per_seed in rows:
+        print(f"{tag:>11} {P:5d} {G:5d}  {seeds * per_seed / 3600:8.2f}")
+    alone, both = two_process_slowdown("1", 100)
+    print(f"{'all':>11} {'':>5} {'':>5}  {total / 3600:8.2f} CPU-hours")
+    slow = max(1.0, both / alone)          # a faster second process is this machine's noise
+    print(f"this machine, 2 runs at once ({both / alone - 1:+.0%} each, counted as {slow - 1:+.0%}): "
+          f"{total * slow / 2 / 3600:.1f} h wall-clock")
+    print(f"{cluster} cores, one run per core: {max(total / cluster, longest) / 3600:.2f} h wall-clock "
+          f"(the longest single run, one method and seed: {longest / 3600:.2f} h, bounds it)")
+
+
+ROOT = os.path.join("results", "protocol")
+JOB = re.compile(r"^\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s\)$")
+def stamp(line):
+    return datetime.strptime(line.split(", ")[-1].strip(), "%Y-%m-%dT%H:%M:%SZ")
+
+
+def from_log(path):
+    """{column: {(run, seed): seconds}}, wall-clock seconds (from the log's own lines)."""
+    jobs, wall, start, last = defaultdict(dict), 0.0, None, None
+    mtime = datetime.utcfromtimestamp(os.path.getmtime(path))
+    for line in open(path):
+        if line.startswith("== Table") and "ended" not in line:
+            if start is not None and last is not None:
+                wall += (last - start).total_seconds()
+            start, last = stamp(line), None
+        elif line.startswith("== Table"):
+            last = stamp(line)
+        else:
+            m = JOB.match(line.strip())
+            if m:
+                column, run, seed, secs = m.groups()
+                jobs[column.removeprefix("case")][(int(run), int(seed))] = int(secs)
+                last = mtime           # a job line has no time of its own: the log's last write bounds it
+    if start is not None and last is not None:
+        wall += (last - start).total_seconds()
+    return jobs, wall
+
+
+def adaptation_seconds(root, column):
+    total, n = 0.0, 0
+    for p in glob.glob(os.path.join(root, f"case{column}", "*.json")):
+        try:
+            total += json.load(open(p)).get("seconds") or 0.0
+            n += 1
+        except (OSError, ValueError):
+            pass
+    return total, n
+
+
+def measured(root=ROOT):
+    print("| table | column | jobs | job CPU-hours | per (run, seed) | wall-clock h (table) |")
+    print("| --- | --- | ---: | ---: | ---: | ---: |")
+    per_column = defaultdict(float)
+    for log in sorted(glob.glob(os.path.join(root, "table*.log"))):
+        table = os.path.basename(log)[5:-4]
+        jobs, wall = from_log(log)
+        for i, (column, done) in enumerate(sorted(jobs.items())):
+            secs = sum(done.values())
+            per_column[column] += secs
+            print(f"| {table} | {column} | {len(done)} | {secs / 3600:.2f} | {secs / len(done):.0f} s | "
+                  + (f"{wall / 3600:.2f} |" if i == 0 else "|"))
+    print()
+    print("| column | job CPU-hours, all tables | adaptation CPU-hours (results files) | files |")
+    print("| --- | ---: | ---: | ---: |")
+    for column, secs in sorted(per_column.items()):
+        adapt, n = adaptation_seconds(root, column)
+        print(f"| {column} | {secs / 3600:.2f} | {adapt / 3600:.2f} | {n} |")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--estimate", action="store_true", help="estimate from costs measured now")
+    parser.add_argument("--generations", type=int, default=20, help="--estimate: generations timed per case")
+    parser.add_argument("--root", default=ROOT, help="the protocol's results (run.py --out OUT: OUT/protocol)")
+    args = parser.parse_args()
+    if args.estimate:
+        estimate(args.generations)
+    else:
+        measured(args.root)
+
+
+if __name__ == "__main__":
+    main()
