@@ -15,8 +15,8 @@ Measured, per table and column:
   is the CPU time (within the slowdown of two processes sharing the machine).
 - adaptation seconds: the sum of the results files' `seconds` (adaptation only).
 - wall-clock: per table, the time between its log's "== Table N" line and its last
-  finished job, summed over the sessions that ran it (what a stopped session was running
-  is lost and not counted).
+  finished job (each job line carries its time), summed over the sessions that ran it
+  (what a stopped session was running is lost and not counted).
 """
 import argparse
 import functools
@@ -26,7 +26,7 @@ import os
 import re
 import time
 from collections import defaultdict
-from datetime import datetime
+from datetime import datetime, timezone
 
 import numpy as np
 
@@ -163,7 +163,7 @@ def estimate(generations, seeds=3, changes=10, cluster=64):
 
 
 ROOT = os.path.join("results", "protocol")
-JOB = re.compile(r"^\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s\)$")
+JOB = re.compile(r"^(\S+Z )?\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s\)$")
 def stamp(line):
     return datetime.strptime(line.split(", ")[-1].strip(), "%Y-%m-%dT%H:%M:%SZ")
 
@@ -171,7 +171,7 @@ def stamp(line):
 def from_log(path):
     """{column: {(run, seed): seconds}}, wall-clock seconds (from the log's own lines)."""
     jobs, wall, start, last = defaultdict(dict), 0.0, None, None
-    mtime = datetime.utcfromtimestamp(os.path.getmtime(path))
+    mtime = datetime.fromtimestamp(os.path.getmtime(path), timezone.utc).replace(tzinfo=None)
     for line in open(path):
         if line.startswith("== Table") and "ended" not in line:
             if start is not None and last is not None:
@@ -182,9 +182,10 @@ def from_log(path):
         else:
             m = JOB.match(line.strip())
             if m:
-                column, run, seed, secs = m.groups()
+                at, column, run, seed, secs = m.groups()
                 jobs[column.removeprefix("case")][(int(run), int(seed))] = int(secs)
-                last = mtime           # a job line has no time of its own: the log's last write bounds it
+                # older lines carry no time: then the log's last write bounds the segment
+                last = datetime.strptime(at.strip(), "%Y-%m-%dT%H:%M:%SZ") if at else mtime
     if start is not None and last is not None:
         wall += (last - start).total_seconds()
     return jobs, wall

@@ -108,8 +108,9 @@ def run_protocol(cfg, columns, root, log):
             for args, table, seconds in finished(batch):
                 i += 1
                 cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
-                log(f"[{i}/{len(todo)}] {os.path.basename(value(args, '--out'))} env-seed "
-                    f"{value(args, '--env-seed')} seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
+                log(f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())} [{i}/{len(todo)}] "
+                    f"{os.path.basename(value(args, '--out'))} env-seed {value(args, '--env-seed')} "
+                    f"seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
     finally:
         if cfg.pool == "ray" and workers is not None:
             workers.terminate()

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
-# Lay the result sets in results/ out as the paper's tables and figures, and check its claims.
+# Lay the protocol's results (results/protocol, made by `bash results/run_protocol.sh`, i.e.
+# `python run.py --table N --out results`) out as the paper's tables and figures, check its
+# claims, and measure what they cost.
 # Usage: bash results/make_report.sh   (reads only; writes results/report/)
-# Each column reads one directory of results files (see docs/report.md, "Reproducing the paper" for
-# how many environment changes and seeds each holds).
+# Every cell says how many environment changes x seeds it averages (R x S).
 set -euo pipefail
-nav=results/navigation; loco=results/locomotion; out=results/report
+p=results/protocol; out=results/report
 mkdir -p "$out"
-c1="1=$nav/case1/defaults"; c2="2=$nav/case2/defaults"; c3="3=$nav/case3/defaults"
-disc="1-disc=$nav/case1/discrepancy"
-robots="swimmer=$loco/swimmer hopper=$loco/hopper halfcheetah=$loco/halfcheetah"
+c1="1=$p/case1"; c2="2=$p/case2"; c3="3=$p/case3"; disc="1-disc=$p/case1-disc"
+robots="swimmer=$p/caseswimmer hopper=$p/casehopper halfcheetah=$p/casehalfcheetah"
 {
   echo "# Our results laid out as the paper's tables"
   echo
@@ -25,6 +25,9 @@ robots="swimmer=$loco/swimmer hopper=$loco/hopper halfcheetah=$loco/halfcheetah"
   echo; echo "## The paper's claims, checked"; echo
   echo "\`python claims.py $c1 $c2 $c3 $disc $robots table5=results/protocol/table5\`"; echo
   python claims.py $c1 $c2 $c3 $disc $robots table5=results/protocol/table5
+  echo; echo "## What it cost"; echo
+  echo "\`python cost.py\` (from the protocol's logs results/protocol/table*.log and its results files)"; echo
+  python cost.py
 } > "$out/tables.md"
 python tables.py --figure 3 "$out/figure3.png" $c1 $c2
 python tables.py --figure 4 "$out/figure4.png" $disc

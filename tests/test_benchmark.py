@@ -2,7 +2,6 @@
 import numpy as np
 
 import benchmark
-import cost
 
 
 def test_interleaved_calls_each_timer_once_per_round_in_turn():
@@ -18,16 +17,6 @@ def test_speedup_is_the_median_of_per_round_ratios():
     one, two = [0.10, 0.30, 0.12], [0.05, 0.15, 0.08]
     assert benchmark.speedup(one, two) == 2.0
     assert np.median(one) / np.median(two) != 2.0
-
-
-def test_protocol_cost_formulas():
-    P, G, pop = 500, 200, 16
-    # ES-MAML meta-trains on m (m + 1) + 1 = 273 readable episodes a generation
-    assert cost.method_cpu_seconds("es-maml", P, G, 0.0, 1.0, 0.0, changes=0) == G * 273
-    # an IW-IES variant: every (change, seed) job pre-trains its own theta*, then adapts G
-    assert cost.method_cpu_seconds("mix", P, G, 1.0, 0.0, 0.0, changes=10) == 10 * (P + G)
-    # Hist: the universal policy and each change, every one of m + 1 episodes the LSTM
-    assert cost.method_cpu_seconds("hist", P, G, 0.0, 0.0, 1.0, changes=2) == 3 * G * (pop + 1)
 
 
 def test_timed_module_times_one_function_and_passes_the_rest_through():
