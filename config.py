@@ -18,25 +18,28 @@ from names import BASELINES, METHOD_NAMES, METRICS, ROBOTS
 
 # The authors' per-case settings (docs/paper-notes.md).  rho = 1 / tau of their scripts; decay_* is
 # the fraction of the adaptation generations over which 1/rho falls to 0.
+# goal_velocities: how the robots' v_g is drawn (envs_mujoco.Locomotion); the authors' task
+# files are what Table VII comes from.  Navigation has no v_g: its results record "uniform".
 CASE_DEFAULTS = {
     "1": dict(pretrain_generations=200, pretrain_lr=1e-2, generations=200, lr=1e-3,
-              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
+              goal_velocities="uniform"),
     "2": dict(pretrain_generations=500, pretrain_lr=5e-3, generations=1000, lr=5e-3,
-              rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0),
+              rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0,
+              goal_velocities="uniform"),
     "3": dict(pretrain_generations=500, pretrain_lr=1e-3, generations=500, lr=1e-3,
-              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0),
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
+              goal_velocities="uniform"),
     "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
-                    rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0),
+                    rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0,
+                    goal_velocities="authors"),
     "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
-                   rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0),
+                   rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0,
+                   goal_velocities="authors"),
     "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
-                        rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0),
+                        rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0,
+                        goal_velocities="authors"),
 }
-# How the robots' goal velocities are drawn (envs_mujoco.Locomotion): the authors' task
-# files, which the paper's Table VII comes from; navigation has no v_g, and its results
-# files record "uniform", the flag's value before it had a per-case default.
-for _case, _params in CASE_DEFAULTS.items():
-    _params["goal_velocities"] = "authors" if _case in ("swimmer", "hopper", "halfcheetah") else "uniform"
 
 
 def per_case(help):
