@@ -307,8 +307,8 @@ def machine(repeats=3):
         nes.perturbation((1, 2, 3, 4, 5), 17154)
     table = (time.perf_counter() - start) / n * 1e6
     print(f"one perturbation (d = 17,154): {fresh:.0f} us of fresh normals, {table:.1f} us from the table")
-    for name, n in (("1", 200), ("halfcheetah", 40)):
-        alone, both = cost.two_process_slowdown(name, n)
+    for name in ("1", "halfcheetah"):
+        alone, both = cost.two_process_slowdown(name)
         label = "Case I" if name == "1" else name
         print(f"{label} rollout: {alone:.2f} ms in one process alone, "
               f"{both:.2f} ms each in two at once ({both / alone - 1:+.0%}); at most "

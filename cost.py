@@ -44,27 +44,43 @@ def make_env_of(name):
     return functools.partial(envs_mujoco.make, name)
 
 
-def _rollouts_alone(args):
-    """ms per rollout of a fixed theta in `name` (a case or robot), n rollouts in this process."""
-    name, n = args
+def _timed_rollouts(name, seconds, barrier=None):
+    """ms per rollout of a fixed theta in `name` (a case or robot), rolling out for about
+    `seconds` of wall time; with a barrier, only after every process has reached it."""
     env = make_env_of(name)()
     theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
                            np.random.default_rng(0))
     env.set_task(env.sample_task(np.random.default_rng(1)))
-    start = time.perf_counter()
-    for _ in range(n):
+    nes.rollout(env, theta, 0)
+    if barrier is not None:
+        barrier.wait()
+    n, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
         nes.rollout(env, theta, 0)
+        n += 1
     return (time.perf_counter() - start) / n * 1e3
 
 
-def two_process_slowdown(name, n):
-    """(ms per rollout alone, ms per rollout in each of two processes at once)."""
-    import multiprocessing
-    alone = _rollouts_alone((name, n))
-    with multiprocessing.get_context("fork").Pool(2) as pool:
-        both = pool.map(_rollouts_alone, [(name, n)] * 2)
-    return alone, float(np.mean(both))
+def _in_process(name, seconds, barrier, out):
+    out.put(_timed_rollouts(name, seconds, barrier))
 
+
+def two_process_slowdown(name, seconds=3.0):
+    """(ms per rollout alone, ms per rollout in each of two processes at once).  The two
+    start together (a barrier) and each rolls out for `seconds`, so they overlap for the
+    whole measurement: a short one lets one process finish before the other starts, and
+    hides the slowdown (it read +11% here where two long jobs run 70% slower each)."""
+    import multiprocessing
+    ctx = multiprocessing.get_context("fork")
+    alone = _timed_rollouts(name, seconds)
+    barrier, out = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_in_process, args=(name, seconds, barrier, out)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    both = [out.get() for _ in procs]
+    for p in procs:
+        p.join()
+    return alone, float(np.mean(both))
 
 
 # ---------------------------------------------------------------- the estimate
@@ -150,14 +166,14 @@ def estimate(generations, seeds=3, changes=10, cluster=64):
         longest = max(longest, max(secs.values()))
         total += seeds * per_seed
         rows.append((tag, P, G, per_seed))
-    print(f"\n{'case':>11} {'P':>5} {'G':>5}  CPU-hours for {seeds} seeds x 10 changes")
-    for tag, P, G, per_seed in rows:
-        print(f"{tag:>11} {P:5d} {G:5d}  {seeds * per_seed / 3600:8.2f}")
-    alone, both = two_process_slowdown("1", 100)
-    print(f"{'all':>11} {'':>5} {'':>5}  {total / 3600:8.2f} CPU-hours")
+    alone, both = two_process_slowdown("1")
     slow = max(1.0, both / alone)          # a faster second process is this machine's noise
-    print(f"this machine, 2 runs at once ({both / alone - 1:+.0%} each, counted as {slow - 1:+.0%}): "
-          f"{total * slow / 2 / 3600:.1f} h wall-clock")
+    print(f"\n{'case':>11} {'P':>5} {'G':>5}  CPU-hours for {seeds} seeds x {changes} changes: alone, "
+          f"and two runs at once ({both / alone - 1:+.0%} each, counted as {slow - 1:+.0%}; cost.py's job hours)")
+    for tag, P, G, per_seed in rows:
+        print(f"{tag:>11} {P:5d} {G:5d}  {seeds * per_seed / 3600:8.2f} {seeds * per_seed * slow / 3600:8.2f}")
+    print(f"{'all':>11} {'':>5} {'':>5}  {total / 3600:8.2f} {total * slow / 3600:8.2f} CPU-hours")
+    print(f"this machine, 2 runs at once: {total * slow / 2 / 3600:.1f} h wall-clock")
     print(f"{cluster} cores, one run per core: {max(total / cluster, longest) / 3600:.2f} h wall-clock "
           f"(the longest single run, one method and seed: {longest / 3600:.2f} h, bounds it)")
 
