@@ -53,10 +53,15 @@ def claims(where, runtime=None):
     for tag, ms in mean.items():
         if tag in ("1", *ROBOTS) and all(m in ms for m in ("fs", "ca", "qu", "mix")):
             close = abs(ms["qu"] - ms["mix"]) <= 2 * max(se[tag]["qu"], se[tag]["mix"])
-            order = min(ms["qu"], ms["mix"]) > ms["ca"] > ms["fs"]
-            say(close and order, f"{case_name(tag)}: -Qu close to -Mix (within two standard errors) "
-                f"and both beat CA, which beats FS (Qu {ms['qu']:.2f} +- {se[tag]['qu']:.2f}, Mix "
-                f"{ms['mix']:.2f} +- {se[tag]['mix']:.2f}, CA {ms['ca']:.2f}, FS {ms['fs']:.2f})")
+            d = {pair: tables.paired_difference(res[tag], *pair) for pair in (("qu", "ca"), ("mix", "ca"), ("ca", "fs"))}
+            beyond = [x > 2 * x_se for x, x_se, _ in d.values()]
+            against = [-x > 2 * x_se for x, x_se, _ in d.values()]
+            verdict = False if (not close or any(against)) else True if all(beyond) else None
+            say(verdict, f"{case_name(tag)}: -Qu close to -Mix (within two of their standard errors: Qu "
+                f"{ms['qu']:.2f} +- {se[tag]['qu']:.2f}, Mix {ms['mix']:.2f} +- {se[tag]['mix']:.2f}) and "
+                "both beat CA, which beats FS (paired differences, each decided beyond two standard errors: "
+                + ", ".join(f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {x:+.2f} +- {x_se:.2f}"
+                            for (a, b), (x, x_se, _) in d.items()) + ")")
     if runtime:
         secs = {}
         for d in sorted(glob.glob(os.path.join(runtime, "workers*"))):

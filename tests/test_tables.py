@@ -111,8 +111,17 @@ def test_claims_held_or_not_on_hand_made_results(tmp_path):
     assert "- NOT HELD: Case 2: the novelty variants escape" in text
     # N (-50 on all 12) now beats Mix (-79.5 on 4 of 12): -9.83 +- 4.19, beyond two errors
     assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text and "difference -9.83 +- 4.19" in text
-    _result(d1, "fs", 9, 9, [20.0, 20.0])                               # FS now beats CA
-    assert "- NOT HELD: Case 1: -Qu close to -Mix" in claims.claims({"1": str(d1)})
+    text = claims.claims({"1": str(d1)})
+    assert "- HELD: Case 1: -Qu close to -Mix" in text and "CA - FS +10.00 +- 0.00" in text
+    _result(d1, "fs", 9, 9, [20.0, 20.0])        # a change CA did not run: no paired evidence
+    assert "- HELD: Case 1: -Qu close to -Mix" in claims.claims({"1": str(d1)})
+    for run in range(3):                                                 # FS now beats CA
+        _result(d1, "fs", run, run, [-20.0 + run, -20.0 + run])
+    text = claims.claims({"1": str(d1)})
+    assert "- NOT HELD: Case 1: -Qu close to -Mix" in text and "CA - FS -10.00 +- 0.00" in text
+    for run in range(3):                          # CA and FS now differ by noise: undecided
+        _result(d1, "fs", run, run, [-30.0 + run + (-1) ** run, -30.0 + run + (-1) ** run])
+    assert "- UNDECIDED: Case 1: -Qu close to -Mix" in claims.claims({"1": str(d1)})
 
 
 def test_protocol_columns_cover_every_table_once():
