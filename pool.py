@@ -12,6 +12,7 @@ The numbers are the same bit for bit (tests/test_speed.py checks it), so a reade
 take `episodes` below (the readable path) as what happens.
 """
 import concurrent.futures
+import concurrent.futures.process      # BrokenProcessPool, named in the except clauses below
 import multiprocessing
 import os
 import signal

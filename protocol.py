@@ -11,6 +11,7 @@ and were made with the same settings is skipped, so an interrupted protocol resu
 it stopped (a file of other settings is set aside as *.stale and recomputed).  The
 tables and figures read only the files of this protocol's jobs.  Reporting is tables.py's.
 """
+import concurrent.futures
 import os
 import time
 
@@ -93,30 +94,76 @@ def run_protocol(cfg, columns, root, log):
     else:
         workers = None
 
-    def finished(batch):
-        if workers is None:
-            return map(_protocol_job, batch)
-        if cfg.pool == "ray":
-            return workers.imap_unordered(_protocol_job, batch)
-        return results(workers, [submit(workers, _protocol_job, a) for a in batch], ordered=False)
-    # run 0's jobs first, to the end: they pre-train the universal policies later runs load
-    first = [a for a in todo if value(a, "--env-seed") == "0"]
-    batches = [first, [a for a in todo if a not in first]]
     try:
         i = 0
-        for batch in batches:
-            for args, table, seconds in finished(batch):
-                i += 1
-                cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
-                log(f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())} [{i}/{len(todo)}] "
-                    f"{os.path.basename(value(args, '--out'))} env-seed {value(args, '--env-seed')} "
-                    f"seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
+        for args, table, seconds in scheduled(todo, workers, cfg.pool, min(cfg.workers, len(todo))):
+            i += 1
+            cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
+            log(f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())} [{i}/{len(todo)}] "
+                f"{os.path.basename(value(args, '--out'))} env-seed {value(args, '--env-seed')} "
+                f"seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
     finally:
         if cfg.pool == "ray" and workers is not None:
             workers.terminate()
         elif workers is not None:
             stop(workers)
     return jobs
+
+
+def provides(args):
+    """The universal policies a job pre-trains for the later runs (its column and universal
+    seed), or None: a job without baselines needs none and gives none."""
+    return (value(args, "--out"), value(args, "--universal-seed")) if "--universal-seed" in args else None
+
+
+def scheduled(todo, workers, pool_kind, n, job=None):
+    """_protocol_job of every job of todo, yielded as each finishes, at most n at once.  A
+    later run of a column waits for run 0 of its universal seed (which pre-trains the
+    baselines' universal policies it loads), and only for that one: every other job
+    starts as soon as a worker is free.  workers None: one at a time, run 0 first.
+    job: what runs a job's arguments (default _protocol_job)."""
+    job = job or _protocol_job
+
+    def first(args):
+        return value(args, "--env-seed") == "0"
+    queue = sorted(todo, key=lambda a: not first(a))          # run 0 first, otherwise in order
+    blocking = {provides(a) for a in queue if first(a) and provides(a)}
+    if workers is None:
+        yield from map(job, queue)
+        return
+
+    def start(args):
+        if pool_kind == "ray":
+            return workers.apply_async(job, (args,))
+        return submit(workers, job, args)
+
+    def finished(handles):                   # [(handle, result)] of those done (waits for one)
+        if pool_kind == "ray":
+            return _ray_finished(handles)
+        done, _ = concurrent.futures.wait(handles, return_when=concurrent.futures.FIRST_COMPLETED)
+        return [(h, next(results(workers, [h]))) for h in done]
+    running = {}
+    while queue or running:
+        while len(running) < n:
+            ready = next((a for a in queue if first(a) or provides(a) not in blocking), None)
+            if ready is None:
+                break
+            queue.remove(ready)
+            running[start(ready)] = ready
+        for handle, out in finished(list(running)):
+            args = running.pop(handle)
+            if first(args):
+                blocking.discard(provides(args))
+            yield out
+
+
+def _ray_finished(handles):
+    """[(handle, result)] of the Ray AsyncResults among handles that are ready (waits for one)."""
+    while True:
+        done = [h for h in handles if h.ready()]
+        if done:
+            return [(h, h.get()) for h in done]
+        time.sleep(0.2)
 
 
 def of_these_jobs(jobs, column_dir):
