@@ -9,10 +9,11 @@ environment changes x 3 seeds, the per-case generation counts of config.CASE_DEF
 from CPU seconds per generation and per episode measured here (process time, 1 worker).
 
 Measured, per table and column:
-- job seconds: the wall-clock of each finished job as the protocol logged it ("[i/n] ...
+- job-hours: the wall-clock of each finished job as the protocol logged it ("[i/n] ...
   (N s)"): pre-training, the universal policies and every method's adaptation of one
-  (run, seed).  Each job runs on one worker, two at once on a 2-core machine, so the sum
-  is the CPU time (within the slowdown of two processes sharing the machine).
+  (run, seed).  Each job runs on one worker, two at once on a 2-core machine, so their
+  sum is what the two cores spent (two jobs at once each run slower than one alone:
+  compare with the estimate's "two at once" column).
 - adaptation seconds: the sum of the results files' `seconds` (adaptation only).
 - wall-clock: per table, the time between its log's "== Table N" line and its last
   finished job (each job line carries its time), summed over the sessions that ran it
@@ -178,8 +179,11 @@ def estimate(generations, seeds=3, changes=10, cluster=64):
           f"(the longest single run, one method and seed: {longest / 3600:.2f} h, bounds it)")
 
 
+# ---------------------------------------------------------------- the measured cost
 ROOT = os.path.join("results", "protocol")
 JOB = re.compile(r"^(\S+Z )?\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s\)$")
+
+
 def stamp(line):
     return datetime.strptime(line.split(", ")[-1].strip(), "%Y-%m-%dT%H:%M:%SZ")
 
@@ -219,7 +223,7 @@ def adaptation_seconds(root, column):
 
 
 def measured(root=ROOT):
-    print("| table | column | jobs | job CPU-hours | per (run, seed) | wall-clock h (table) |")
+    print("| table | column | jobs | job-hours | per (run, seed) | wall-clock h (table) |")
     print("| --- | --- | ---: | ---: | ---: | ---: |")
     per_column = defaultdict(float)
     for log in sorted(glob.glob(os.path.join(root, "table*.log"))):
@@ -231,7 +235,7 @@ def measured(root=ROOT):
             print(f"| {table} | {column} | {len(done)} | {secs / 3600:.2f} | {secs / len(done):.0f} s | "
                   + (f"{wall / 3600:.2f} |" if i == 0 else "|"))
     print()
-    print("| column | job CPU-hours, all tables | adaptation CPU-hours (results files) | files |")
+    print("| column | job-hours, all tables | adaptation hours (results files) | files |")
     print("| --- | ---: | ---: | ---: |")
     for column, secs in sorted(per_column.items()):
         adapt, n = adaptation_seconds(root, column)
