@@ -120,13 +120,15 @@ def scheduled(todo, workers, pool_kind, n, job=None):
     """_protocol_job of every job of todo, yielded as each finishes, at most n at once.  A
     later run of a column waits for run 0 of its universal seed (which pre-trains the
     baselines' universal policies it loads), and only for that one: every other job
-    starts as soon as a worker is free.  workers None: one at a time, run 0 first.
-    job: what runs a job's arguments (default _protocol_job)."""
+    starts as soon as a worker is free.  Jobs go run by run (run 0 of every column, then
+    run 1 of every column, ...), so a table stopped half-way has its columns equally far.
+    workers None: one at a time in that order.  job: what runs a job's arguments
+    (default _protocol_job)."""
     job = job or _protocol_job
 
     def first(args):
         return value(args, "--env-seed") == "0"
-    queue = sorted(todo, key=lambda a: not first(a))          # run 0 first, otherwise in order
+    queue = sorted(todo, key=lambda a: int(value(a, "--env-seed")))     # stable: columns in order
     blocking = {provides(a) for a in queue if first(a) and provides(a)}
     if workers is None:
         yield from map(job, queue)

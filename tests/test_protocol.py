@@ -45,7 +45,8 @@ def test_a_job_without_baselines_waits_for_nothing():
     assert when["start", tuple(todo[1])] > when["end", tuple(todo[0])]
 
 
-def test_one_at_a_time_runs_run_0_first_then_in_order():
-    todo = [_job("A", 1, 0), _job("A", 0, 0), _job("B", 2, 0, False), _job("B", 0, 0, False)]
+def test_one_at_a_time_runs_go_run_by_run_with_the_columns_in_order():
+    todo = [_job("A", 2, 0), _job("A", 1, 0), _job("A", 0, 0),
+            _job("B", 2, 0, False), _job("B", 1, 0, False), _job("B", 0, 0, False)]
     order = list(protocol.scheduled(todo, None, "mp", 1, job=lambda a: a))
-    assert order == [todo[1], todo[3], todo[0], todo[2]]
+    assert order == [todo[2], todo[5], todo[1], todo[4], todo[0], todo[3]]
