@@ -9,8 +9,9 @@ theta* score at the authors' goal velocities, and how fast they move.
 had contype/conaffinity 1 and relied on `collision="predefined"`, which later MuJoCo
 versions dropped), to test whether floor contact explains the paper's lower returns.
 
-Uses the theta* that results/run_velocities.sh pre-trained (seeds 0-2, cached in
-results/locomotion/cache); a seed whose theta* is not cached is pre-trained (about 1 min).
+Uses the theta* that `bash results/run_locomotion.sh 0 2 authors` pre-trained (seeds 0-2,
+cached in results/locomotion/cache); a seed whose theta* is not cached is pre-trained
+(about 1 min).
 """
 import os
 import sys

@@ -1,0 +1,103 @@
+"""What the robots' goal-velocity distribution does to the returns and to the ranking of
+the nine methods (issue on the full protocol, Table VII): the same environment changes
+(runs 0-2, seed 0 each) drawn uniformly over each robot's range and as the authors' task
+files, every method, beside the paper.
+
+    python results/velocities.py > results/locomotion/velocities.md
+
+Uniform: results/locomotion/ROBOT (bash results/run_locomotion.sh 0 2 and
+results/run_baselines.sh ROBOT 0 2, with --goal-velocities uniform).  The authors'
+velocities: Table VII's protocol runs (results/protocol/caseROBOT, `python run.py --table 7`,
+the robots' default), its runs 0-2 with seed 0 (there `--seed r`, as the uniform set's).
+One difference besides v_g: the uniform set's baselines train their universal policy with
+seed r in run r, the protocol's with seed 0 in every run (`--universal-seed 0`).
+
+Ranking agreement: Kendall's tau (the fraction of method pairs in the same order minus the
+fraction in the opposite order, 1 = the same order) of our nine means against the paper's.
+Also checks that the protocol's IW-IES files of runs 0-2 equal those of
+`bash results/run_locomotion.sh 0 2 authors` (results/locomotion/velocities-authors), run
+separately.
+"""
+import itertools
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import tables  # noqa: E402
+from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+METHODS = list(BASELINES) + list(METRICS)
+
+
+def kendall_tau(a, b):
+    """Kendall's tau-a of two equally long sequences of scores (ties count as neither)."""
+    pairs = list(itertools.combinations(range(len(a)), 2))
+    s = sum(np.sign(a[i] - a[j]) * np.sign(b[i] - b[j]) for i, j in pairs)
+    return float(s / len(pairs))
+
+
+def seed0_of_runs(runs):
+    """keep(results file): seed 0 of the given runs (run r's seed 0 is `--seed r`)."""
+    return lambda r: tables.run_of(r) in runs and r["seed"] == tables.run_of(r)
+
+
+def means(directory, runs):
+    results = tables.load(directory, seed0_of_runs(runs))
+    out = {}
+    for m in METHODS:
+        xs, _ = tables.per_run(results, m)
+        if xs:
+            out[m] = (*tables.mean_se(xs), len(xs))
+    return out
+
+
+def ranking(cells):
+    return " > ".join(METHOD_NAMES[m] for m in sorted(cells, key=lambda m: -cells[m]))
+
+
+def same_files(a_dir, b_dir, runs):
+    """(files compared, largest |difference| of their per-generation returns)."""
+    a = {(r["metric"], r["seed"]): r for r in tables.load(a_dir, seed0_of_runs(runs))}
+    b = {(r["metric"], r["seed"]): r for r in tables.load(b_dir, seed0_of_runs(runs))}
+    both = sorted(set(a) & set(b))
+    worst = max((float(np.max(np.abs(np.subtract(a[k]["returns"], b[k]["returns"]))))
+                 for k in both), default=float("nan"))
+    return len(both), worst
+
+
+def robot_report(robot, runs):
+    uniform = means(os.path.join(HERE, "locomotion", robot), runs)
+    authors = means(os.path.join(HERE, "protocol", f"case{robot}"), runs)
+    paper = PAPER[robot]
+    lines = [f"## {robot}, runs {', '.join(map(str, runs))} (seed 0 each)", "",
+             "| method | uniform | authors' | authors' - uniform | paper |",
+             "| --- | ---: | ---: | ---: | ---: |"]
+    for m in METHODS:
+        u, a = uniform.get(m), authors.get(m)
+        cell = lambda x: f"{x[0]:.2f} +- {x[1]:.2f} ({x[2]})" if x else "-"
+        shift = f"{a[0] - u[0]:+.2f}" if u and a else "-"
+        lines.append(f"| {METHOD_NAMES[m]} | {cell(u)} | {cell(a)} | {shift} | {paper[m]:.2f} |")
+    lines.append("")
+    for name, cells in (("uniform", uniform), ("authors'", authors)):
+        got = {m: v[0] for m, v in cells.items()}
+        common = [m for m in METHODS if m in got]
+        tau = kendall_tau([got[m] for m in common], [paper[m] for m in common]) if len(common) > 1 else float("nan")
+        lines.append(f"- {name}: {ranking(got)}; Kendall's tau against the paper {tau:+.2f} "
+                     f"({len(common)} methods)")
+    lines.append(f"- paper: {ranking({m: paper[m] for m in METHODS})}")
+    n, worst = same_files(os.path.join(HERE, "protocol", f"case{robot}"),
+                          os.path.join(HERE, "locomotion", "velocities-authors", robot), runs)
+    lines.append(f"- the protocol's IW-IES files against run_locomotion.sh authors: {n} compared, "
+                 f"largest |difference| of a generation's return {worst:.2g}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    runs = [int(r) for r in sys.argv[1:]] or [0, 1, 2]
+    print("# The robots' goal velocities: uniform draws against the authors' task files\n")
+    print("`python results/velocities.py" + (" " + " ".join(sys.argv[1:]) if sys.argv[1:] else "")
+          + "`: a cell is the mean +- standard error over the runs (changes) it has (n).\n")
+    print("\n\n".join(robot_report(robot, runs) for robot in ROBOTS))
