@@ -44,14 +44,28 @@ def seed0_of_runs(runs):
     return lambda r: tables.run_of(r) in runs and r["seed"] == tables.run_of(r)
 
 
-def means(directory, runs):
+def per_run(directory, runs):
+    """{method: [average return of run r, ...]} over the runs every method has."""
     results = tables.load(directory, seed0_of_runs(runs))
-    out = {}
-    for m in METHODS:
-        xs, _ = tables.per_run(results, m)
-        if xs:
-            out[m] = (*tables.mean_se(xs), len(xs))
-    return out
+    got = {m: {tables.run_of(r): r["average_return"] for r in results if r["metric"] == m} for m in METHODS}
+    got = {m: v for m, v in got.items() if v}
+    common = sorted(set.intersection(*(set(v) for v in got.values()))) if got else []
+    return {m: [v[r] for r in common] for m, v in got.items()}
+
+
+def means(runs_of):
+    return {m: (*tables.mean_se(xs), len(xs)) for m, xs in runs_of.items()}
+
+
+def tau_band(runs_of, paper, n_boot=2000, seed=0):
+    """Kendall's tau of the methods' means against the paper's, and its 95% bootstrap
+    interval over the runs (the same resampled runs for every method: they are paired)."""
+    ms = [m for m in METHODS if m in runs_of]
+    x = np.array([runs_of[m] for m in ms])                    # methods x runs
+    ref = [paper[m] for m in ms]
+    rng = np.random.default_rng(seed)
+    boot = [kendall_tau(x[:, rng.integers(x.shape[1], size=x.shape[1])].mean(1), ref) for _ in range(n_boot)]
+    return kendall_tau(x.mean(1), ref), *np.percentile(boot, [2.5, 97.5]), len(ms)
 
 
 def ranking(cells):
@@ -69,8 +83,9 @@ def same_files(a_dir, b_dir, runs):
 
 
 def robot_report(robot, runs):
-    uniform = means(os.path.join(HERE, "locomotion", robot), runs)
-    authors = means(os.path.join(HERE, "protocol", f"case{robot}"), runs)
+    uniform_runs = per_run(os.path.join(HERE, "locomotion", robot), runs)
+    authors_runs = per_run(os.path.join(HERE, "protocol", f"case{robot}"), runs)
+    uniform, authors = means(uniform_runs), means(authors_runs)
     paper = PAPER[robot]
     lines = [f"## {robot}, runs {', '.join(map(str, runs))} (seed 0 each)", "",
              "| method | uniform | authors' | authors' - uniform | paper |",
@@ -81,12 +96,11 @@ def robot_report(robot, runs):
         shift = f"{a[0] - u[0]:+.2f}" if u and a else "-"
         lines.append(f"| {METHOD_NAMES[m]} | {cell(u)} | {cell(a)} | {shift} | {paper[m]:.2f} |")
     lines.append("")
-    for name, cells in (("uniform", uniform), ("authors'", authors)):
-        got = {m: v[0] for m, v in cells.items()}
-        common = [m for m in METHODS if m in got]
-        tau = kendall_tau([got[m] for m in common], [paper[m] for m in common]) if len(common) > 1 else float("nan")
-        lines.append(f"- {name}: {ranking(got)}; Kendall's tau against the paper {tau:+.2f} "
-                     f"({len(common)} methods)")
+    for name, cells, runs_of in (("uniform", uniform, uniform_runs), ("authors'", authors, authors_runs)):
+        if len(cells) > 1:
+            tau, lo, hi, k = tau_band(runs_of, paper)
+            lines.append(f"- {name}: {ranking({m: v[0] for m, v in cells.items()})}; Kendall's tau "
+                         f"against the paper {tau:+.2f} (95% bootstrap over the runs [{lo:+.2f}, {hi:+.2f}], {k} methods)")
     lines.append(f"- paper: {ranking({m: paper[m] for m in METHODS})}")
     n, worst = same_files(os.path.join(HERE, "protocol", f"case{robot}"),
                           os.path.join(HERE, "locomotion", "velocities-authors", robot), runs)
