@@ -3,6 +3,7 @@
     python tables.py results/navigation/case1/defaults results/navigation/case2/defaults
     python tables.py --runs results/navigation/case2/defaults     # one line per run
     python tables.py --runs --above -10 results/navigation/case1/defaults
+    python tables.py --paired [--final] results/protocol/case3 mix:so-cma n:ca   # paired over the changes
     python tables.py --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
     python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
@@ -369,6 +370,13 @@ if __name__ == "__main__":
         print(paper_table(int(args[1]), _pairs(args[2:])))
     elif args[0] == "--figure":            # --figure N OUT.png TAG=DIR ...
         print(f"{paper_figure(int(args[1]), _pairs(args[3:]), args[2])} panels saved to {args[2]}")
+    elif args[0] == "--paired":            # --paired [--final] DIR A-B ...: paired differences
+        final = args[1] == "--final"
+        rs = load(args[2 if final else 1])
+        rs = [dict(r, average_return=r["final_return"]) for r in rs] if final else rs
+        for pair in args[3 if final else 2:]:
+            a, b = pair.split(":")
+            print(f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]}: %+.2f +- %.2f over %d changes" % paired_difference(rs, a, b))
     elif args[0] != "--runs":
         print(markdown(args))
     elif args[1] == "--above":

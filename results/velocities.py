@@ -12,6 +12,7 @@ the robots' default), its runs 0-2 with seed 0 (there `--seed r`, as the uniform
 One difference besides v_g: the uniform set's baselines train their universal policy with
 seed r in run r, the protocol's with seed 0 in every run (`--universal-seed 0`).
 
+The jump-start: the return of the first adaptation generation (mean over the runs).
 Ranking agreement: Kendall's tau (the fraction of method pairs in the same order minus the
 fraction in the opposite order, 1 = the same order) of our nine means against the paper's.
 Also checks that the protocol's IW-IES files of runs 0-2 equal those of
@@ -44,10 +45,11 @@ def seed0_of_runs(runs):
     return lambda r: tables.run_of(r) in runs and r["seed"] == tables.run_of(r)
 
 
-def per_run(directory, runs):
-    """{method: [average return of run r, ...]} over the runs every method has."""
+def per_run(directory, runs, key=lambda r: r["average_return"]):
+    """{method: [key(results file) of run r, ...]} over the runs every method has (default
+    key: the average return; the jump-start is r["returns"][0])."""
     results = tables.load(directory, seed0_of_runs(runs))
-    got = {m: {tables.run_of(r): r["average_return"] for r in results if r["metric"] == m} for m in METHODS}
+    got = {m: {tables.run_of(r): key(r) for r in results if r["metric"] == m} for m in METHODS}
     got = {m: v for m, v in got.items() if v}
     common = sorted(set.intersection(*(set(v) for v in got.values()))) if got else []
     return {m: [v[r] for r in common] for m, v in got.items()}
@@ -88,13 +90,16 @@ def robot_report(robot, runs):
     uniform, authors = means(uniform_runs), means(authors_runs)
     paper = PAPER[robot]
     lines = [f"## {robot}, runs {', '.join(map(str, runs))} (seed 0 each)", "",
-             "| method | uniform | authors' | authors' - uniform | paper |",
-             "| --- | ---: | ---: | ---: | ---: |"]
+             "| method | uniform | authors' | authors' - uniform | jump-start uniform | authors' | paper |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    jump = [means(per_run(os.path.join(HERE, *where), runs, key=lambda r: r["returns"][0]))
+            for where in (("locomotion", robot), ("protocol", f"case{robot}"))]
     for m in METHODS:
         u, a = uniform.get(m), authors.get(m)
         cell = lambda x: f"{x[0]:.2f} +- {x[1]:.2f} ({x[2]})" if x else "-"
         shift = f"{a[0] - u[0]:+.2f}" if u and a else "-"
-        lines.append(f"| {METHOD_NAMES[m]} | {cell(u)} | {cell(a)} | {shift} | {paper[m]:.2f} |")
+        starts = " | ".join(f"{j[m][0]:.1f}" if m in j else "-" for j in jump)
+        lines.append(f"| {METHOD_NAMES[m]} | {cell(u)} | {cell(a)} | {shift} | {starts} | {paper[m]:.2f} |")
     lines.append("")
     for name, cells, runs_of in (("uniform", uniform, uniform_runs), ("authors'", authors, authors_runs)):
         if len(cells) > 1:
@@ -115,3 +120,11 @@ if __name__ == "__main__":
     print("`python results/velocities.py" + (" " + " ".join(sys.argv[1:]) if sys.argv[1:] else "")
           + "`: a cell is the mean +- standard error over the runs (changes) it has (n).\n")
     print("\n\n".join(robot_report(robot, runs) for robot in ROBOTS))
+    print("\n## Table VII, every run of the protocol (the authors' velocities)\n")
+    for robot in ROBOTS:
+        all_runs = per_run(os.path.join(HERE, "protocol", f"case{robot}"), range(1000))
+        if len(all_runs) > 1:
+            tau, lo, hi, k = tau_band(all_runs, PAPER[robot])
+            print(f"- {robot}: {ranking({m: np.mean(v) for m, v in all_runs.items()})}; Kendall's tau against "
+                  f"the paper {tau:+.2f} (95% bootstrap over the {len(next(iter(all_runs.values())))} runs "
+                  f"[{lo:+.2f}, {hi:+.2f}], {k} methods)")

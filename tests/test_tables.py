@@ -134,3 +134,17 @@ def test_protocol_columns_cover_every_table_once():
             assert set(methods) <= set(merged[t]), (n, t)
     assert sorted(merged["1-disc"]) == sorted(tables.BASE + ["mix"])     # Table III only
     assert all(len(ms) == len(set(ms)) for ms in merged.values())
+
+
+def test_paired_command_prints_hand_computed_differences(tmp_path):
+    import subprocess
+    import sys
+    for run, (a, b) in enumerate([(-10.0, -14.0), (-20.0, -30.0)]):
+        _result(tmp_path, "mix", run, run, [a, a + 2])       # average a + 1, final a + 2
+        _result(tmp_path, "ca", run, run, [b, b])
+    def paired(*flags):
+        return subprocess.run([sys.executable, "tables.py", "--paired", *flags, str(tmp_path), "mix:ca"],
+                              capture_output=True, text=True, check=True).stdout
+    # averages: differences 5 and 11 -> 8 +- 3; finals: 6 and 12 -> 9 +- 3
+    assert paired() == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
+    assert paired("--final") == "IW-IES-Mix - CA: +9.00 +- 3.00 over 2 changes\n"

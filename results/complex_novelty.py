@@ -1,0 +1,29 @@
+"""The complex case's curves (Table VI, docs/report.md): why IW-IES-N falls below CA
+(where its mean curve dips, how many runs dip, when it is back at CA's level), and where
+IW-IES-Mix's mean curve passes SO-CMA's.
+
+    python results/complex_novelty.py [results/protocol/case3]
+"""
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import tables  # noqa: E402
+
+d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(__file__), "protocol", "case3")
+rs = tables.load(d)
+curve = {m: np.mean([r["returns"] for r in rs if r["metric"] == m], axis=0) for m in ("n", "ca", "mix", "so-cma")}
+low = int(np.argmin(curve["n"]))
+apart = np.flatnonzero(curve["n"] < curve["ca"] - 5)
+print(f"-N's mean curve: lowest {curve['n'][low]:.1f} at generation {low} (CA there {curve['ca'][low]:.1f}); "
+      f"more than 5 below CA from generation {apart.min()} to {apart.max()}")
+for m in ("n", "ca"):
+    dips = [min(r["returns"][30:170]) < -60 for r in rs if r["metric"] == m]
+    print(f"{tables.METHOD_NAMES[m]}: {sum(dips)} of {len(dips)} runs below -60 between generations 30 and 170")
+at = [0, 50, 100, 200, 300, len(curve["mix"]) - 1]
+print(f"-Mix passes SO-CMA at generation {int(np.argmax(curve['mix'] > curve['so-cma']))}; at generations {at}: "
+      f"-Mix {np.round(curve['mix'][at], 1).tolist()}, SO-CMA {np.round(curve['so-cma'][at], 1).tolist()}")
+mix, so = (tables.per_run(rs, m)[0] for m in ("mix", "so-cma"))
+print(f"SO-CMA's average return above -Mix's on {sum(b > a for a, b in zip(mix, so))} of {len(mix)} changes")
