@@ -4,6 +4,7 @@
     python tables.py --runs results/navigation/case2/defaults     # one line per run
     python tables.py --runs --above -10 results/navigation/case1/defaults
     python tables.py --paired [--final] results/protocol/case3 mix:so-cma n:ca   # paired over the changes
+    python tables.py --paired results/protocol/case3 n@results/navigation/case3/window166:ca  # METHOD@DIR
     python tables.py --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
     python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
@@ -374,9 +375,14 @@ if __name__ == "__main__":
         final = args[1] == "--final"
         rs = load(args[2 if final else 1])
         rs = [dict(r, average_return=r["final_return"]) for r in rs] if final else rs
-        for pair in args[3 if final else 2:]:
-            a, b = pair.split(":")
-            print(f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]}: %+.2f +- %.2f over %d changes" % paired_difference(rs, a, b))
+        for pair in args[3 if final else 2:]:          # a side METHOD@OTHER_DIR: that directory's files
+            sides = pair.split(":")
+            extra = [dict(r, metric=side) for side in sides if "@" in side
+                     for r in load(side.split("@", 1)[1]) if r["metric"] == side.split("@")[0]]
+            extra = [dict(r, average_return=r["final_return"]) for r in extra] if final else extra
+            name = lambda side: METHOD_NAMES[side.split("@")[0]] + (f" ({side.split('@', 1)[1]})" if "@" in side else "")
+            print(f"{name(sides[0])} - {name(sides[1])}: %+.2f +- %.2f over %d changes"
+                  % paired_difference(rs + extra, *sides))
     elif args[0] != "--runs":
         print(markdown(args))
     elif args[1] == "--above":

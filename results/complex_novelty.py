@@ -2,7 +2,8 @@
 (where its mean curve dips, how many runs dip, when it is back at CA's level), and where
 IW-IES-Mix's mean curve passes SO-CMA's.
 
-    python results/complex_novelty.py [results/protocol/case3]
+    python results/complex_novelty.py [DIR [N_DIR]]     # DIR: results/protocol/case3
+N_DIR: take -N's files from there instead (another novelty window, say).
 """
 import os
 import sys
@@ -14,6 +15,8 @@ import tables  # noqa: E402
 
 d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(__file__), "protocol", "case3")
 rs = tables.load(d)
+if sys.argv[2:]:
+    rs = [r for r in rs if r["metric"] != "n"] + [r for r in tables.load(sys.argv[2]) if r["metric"] == "n"]
 curve = {m: np.mean([r["returns"] for r in rs if r["metric"] == m], axis=0) for m in ("n", "ca", "mix", "so-cma")}
 low = int(np.argmin(curve["n"]))
 apart = np.flatnonzero(curve["n"] < curve["ca"] - 5)

@@ -148,3 +148,10 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
     # averages: differences 5 and 11 -> 8 +- 3; finals: 6 and 12 -> 9 +- 3
     assert paired() == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
     assert paired("--final") == "IW-IES-Mix - CA: +9.00 +- 3.00 over 2 changes\n"
+    other = tmp_path / "other"
+    other.mkdir()
+    for run, a in enumerate([-11.0, -25.0]):                  # METHOD@DIR: another directory's files
+        _result(other, "mix", run, run, [a, a])
+    out = subprocess.run([sys.executable, "tables.py", "--paired", str(tmp_path), f"mix@{other}:ca"],
+                         capture_output=True, text=True, check=True).stdout
+    assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5
