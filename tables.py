@@ -4,7 +4,7 @@
     python tables.py --runs results/navigation/case2/defaults     # one line per run
     python tables.py --runs --above -10 results/navigation/case1/defaults
     python tables.py --paired [--final] results/protocol/case3 mix:so-cma n:ca   # paired over the changes
-    python tables.py --paired results/protocol/case3 n@results/navigation/case3/window166:ca  # METHOD@DIR
+    python tables.py --paired results/protocol/case3 n@results/navigation/case3/window83/protocol/case3:ca  # METHOD@DIR
     python tables.py --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
     python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
@@ -371,15 +371,17 @@ if __name__ == "__main__":
         print(paper_table(int(args[1]), _pairs(args[2:])))
     elif args[0] == "--figure":            # --figure N OUT.png TAG=DIR ...
         print(f"{paper_figure(int(args[1]), _pairs(args[3:]), args[2])} panels saved to {args[2]}")
-    elif args[0] == "--paired":            # --paired [--final] DIR A-B ...: paired differences
+    elif args[0] == "--paired":            # --paired [--final] DIR A:B ...: paired differences
         final = args[1] == "--final"
-        rs = load(args[2 if final else 1])
-        rs = [dict(r, average_return=r["final_return"]) for r in rs] if final else rs
+
+        def results_of(d, metric=None, tag=None):    # tag: the metric's name in the pair
+            return [dict(r, metric=tag or r["metric"], **({"average_return": r["final_return"]} if final else {}))
+                    for r in load(d) if metric is None or r["metric"] == metric]
+        rs = results_of(args[2 if final else 1])
         for pair in args[3 if final else 2:]:          # a side METHOD@OTHER_DIR: that directory's files
             sides = pair.split(":")
-            extra = [dict(r, metric=side) for side in sides if "@" in side
-                     for r in load(side.split("@", 1)[1]) if r["metric"] == side.split("@")[0]]
-            extra = [dict(r, average_return=r["final_return"]) for r in extra] if final else extra
+            extra = [r for side in sides if "@" in side
+                     for r in results_of(side.split("@", 1)[1], side.split("@")[0], side)]
             name = lambda side: METHOD_NAMES[side.split("@")[0]] + (f" ({side.split('@', 1)[1]})" if "@" in side else "")
             print(f"{name(sides[0])} - {name(sides[1])}: %+.2f +- %.2f over %d changes"
                   % paired_difference(rs + extra, *sides))

@@ -45,10 +45,13 @@ def seed0_of_runs(runs):
     return lambda r: tables.run_of(r) in runs and r["seed"] == tables.run_of(r)
 
 
-def per_run(directory, runs, key=lambda r: r["average_return"]):
+def seed0_files(directory, runs):
+    return tables.load(directory, seed0_of_runs(runs))
+
+
+def per_run(results, key=lambda r: r["average_return"]):
     """{method: [key(results file) of run r, ...]} over the runs every method has (default
     key: the average return; the jump-start is r["returns"][0])."""
-    results = tables.load(directory, seed0_of_runs(runs))
     got = {m: {tables.run_of(r): key(r) for r in results if r["metric"] == m} for m in METHODS}
     got = {m: v for m, v in got.items() if v}
     common = sorted(set.intersection(*(set(v) for v in got.values()))) if got else []
@@ -74,10 +77,10 @@ def ranking(cells):
     return " > ".join(METHOD_NAMES[m] for m in sorted(cells, key=lambda m: -cells[m]))
 
 
-def same_files(a_dir, b_dir, runs):
+def same_files(a_results, b_results):
     """(files compared, largest |difference| of their per-generation returns)."""
-    a = {(r["metric"], r["seed"]): r for r in tables.load(a_dir, seed0_of_runs(runs))}
-    b = {(r["metric"], r["seed"]): r for r in tables.load(b_dir, seed0_of_runs(runs))}
+    a = {(r["metric"], r["seed"]): r for r in a_results}
+    b = {(r["metric"], r["seed"]): r for r in b_results}
     both = sorted(set(a) & set(b))
     worst = max((float(np.max(np.abs(np.subtract(a[k]["returns"], b[k]["returns"]))))
                  for k in both), default=float("nan"))
@@ -85,15 +88,15 @@ def same_files(a_dir, b_dir, runs):
 
 
 def robot_report(robot, runs):
-    uniform_runs = per_run(os.path.join(HERE, "locomotion", robot), runs)
-    authors_runs = per_run(os.path.join(HERE, "protocol", f"case{robot}"), runs)
+    files = {"uniform": seed0_files(os.path.join(HERE, "locomotion", robot), runs),
+             "authors": seed0_files(os.path.join(HERE, "protocol", f"case{robot}"), runs)}
+    uniform_runs, authors_runs = per_run(files["uniform"]), per_run(files["authors"])
     uniform, authors = means(uniform_runs), means(authors_runs)
     paper = PAPER[robot]
     lines = [f"## {robot}, runs {', '.join(map(str, runs))} (seed 0 each)", "",
              "| method | uniform | authors' | authors' - uniform | jump-start uniform | authors' | paper |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    jump = [means(per_run(os.path.join(HERE, *where), runs, key=lambda r: r["returns"][0]))
-            for where in (("locomotion", robot), ("protocol", f"case{robot}"))]
+    jump = [means(per_run(files[k], key=lambda r: r["returns"][0])) for k in ("uniform", "authors")]
     for m in METHODS:
         u, a = uniform.get(m), authors.get(m)
         cell = lambda x: f"{x[0]:.2f} +- {x[1]:.2f} ({x[2]})" if x else "-"
@@ -107,8 +110,8 @@ def robot_report(robot, runs):
             lines.append(f"- {name}: {ranking({m: v[0] for m, v in cells.items()})}; Kendall's tau "
                          f"against the paper {tau:+.2f} (95% bootstrap over the runs [{lo:+.2f}, {hi:+.2f}], {k} methods)")
     lines.append(f"- paper: {ranking({m: paper[m] for m in METHODS})}")
-    n, worst = same_files(os.path.join(HERE, "protocol", f"case{robot}"),
-                          os.path.join(HERE, "locomotion", "velocities-authors", robot), runs)
+    separate = seed0_files(os.path.join(HERE, "locomotion", "velocities-authors", robot), runs)
+    n, worst = same_files(files["authors"], separate)
     lines.append(f"- the protocol's IW-IES files against run_locomotion.sh authors: {n} compared, "
                  f"largest |difference| of a generation's return {worst:.2g}")
     return "\n".join(lines)
@@ -122,7 +125,7 @@ if __name__ == "__main__":
     print("\n\n".join(robot_report(robot, runs) for robot in ROBOTS))
     print("\n## Table VII, every run of the protocol (the authors' velocities)\n")
     for robot in ROBOTS:
-        all_runs = per_run(os.path.join(HERE, "protocol", f"case{robot}"), range(1000))
+        all_runs = per_run(seed0_files(os.path.join(HERE, "protocol", f"case{robot}"), range(1000)))
         if len(all_runs) > 1:
             tau, lo, hi, k = tau_band(all_runs, PAPER[robot])
             print(f"- {robot}: {ranking({m: np.mean(v) for m, v in all_runs.items()})}; Kendall's tau against "
