@@ -17,9 +17,9 @@ import sys
 
 import numpy as np
 
-import config
-import experiment
-import protocol
+from machinery import config
+from machinery import experiment
+from reproduce import protocol
 from names import METHOD_NAMES, PAPER, case_name
 
 PROTOCOL_TABLE = {"1": 4, "2": 4, "3": 6, "swimmer": 7, "hopper": 7, "halfcheetah": 7}

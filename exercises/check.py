@@ -20,7 +20,7 @@ import numpy as np
 
 import envs_nav
 import nes
-import pool
+from machinery import pool
 import weights
 
 

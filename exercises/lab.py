@@ -16,8 +16,8 @@ import tempfile
 
 import numpy as np
 
-import config
-import pictures
+from machinery import config
+from reproduce import pictures
 import weights
 from names import METRIC_NAMES
 

@@ -5,7 +5,7 @@ import pytest
 import baselines as B
 import envs_nav
 import nes
-import pool
+from machinery import pool
 
 
 def _sigmoid(x):

@@ -1,7 +1,7 @@
 """benchmark.py's bookkeeping (no timings: those are the benchmark's to print)."""
 import numpy as np
 
-import benchmark
+from reproduce import benchmark
 
 
 def test_interleaved_calls_each_timer_once_per_round_in_turn():

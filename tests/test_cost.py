@@ -1,7 +1,7 @@
 """cost.py's measured cost: sums of the protocol's own log lines and results files."""
 import json
 
-import cost
+from reproduce import cost
 
 
 def test_measured_cost_sums_jobs_per_column_and_wall_clock_per_session(tmp_path, capsys):

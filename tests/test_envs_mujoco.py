@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import envs_mujoco
 import nes
-import pool
+from machinery import pool
 
 SIZES = {"swimmer": (8, 2), "hopper": (11, 3), "halfcheetah": (20, 6)}
 

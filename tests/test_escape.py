@@ -10,12 +10,12 @@ import sys
 import numpy as np
 import pytest
 
-import escape
-import escape_tables
-import experiment
+from reproduce import escape
+from reproduce import escape_tables
+from machinery import experiment
 import nes
-import pool
-import remedies
+from machinery import pool
+from reproduce import remedies
 import weights
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -175,7 +175,7 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     theta_file = tmp_path / "theta.npz"
     np.savez(theta_file, theta=nes.init_theta(2, 2, np.random.default_rng(3)), b_star=np.zeros((8, 2)))
     out = tmp_path / "map"
-    cmd = [sys.executable, "escape.py", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
+    cmd = [sys.executable, "-m", "reproduce.escape", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
            "--methods", "ca,n", "--out", str(out), "--generations", "2", "--horizon", "8", "--quiet", "--full"]
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr

@@ -6,7 +6,7 @@ import pytest
 
 import envs_nav
 import nes
-import pool
+from machinery import pool
 
 
 def test_navigation_policy_has_17154_parameters():

@@ -10,10 +10,10 @@ import pytest
 
 import envs_nav
 import nes
-import pool
-import config
-import experiment
-import pictures
+from machinery import pool
+from machinery import config
+from machinery import experiment
+from reproduce import pictures
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["--pretrain-generations", "3", "--generations", "4", "--horizon", "20", "--pop", "4",
@@ -156,7 +156,7 @@ def test_world_draws_the_square_and_the_puddles():
 # ---------------------------------------------------------------- the command line
 def test_cli_saves_every_navigation_picture(tmp_path):
     save = tmp_path / "pics"
-    p = subprocess.run([sys.executable, "pictures.py", "--case", "2", *TINY, "--metrics", "n",
+    p = subprocess.run([sys.executable, "-m", "reproduce.pictures", "--case", "2", *TINY, "--metrics", "n",
                         "mix", "--out", str(tmp_path), "--save", str(save)],
                        cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr

@@ -3,7 +3,7 @@ import concurrent.futures
 import threading
 import time
 
-import protocol
+from reproduce import protocol
 
 
 def _job(column, run, seed, baselines=True):

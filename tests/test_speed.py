@@ -11,7 +11,7 @@ import baselines
 import envs_mujoco
 import envs_nav
 import nes
-import pool
+from machinery import pool
 
 H = 30                                   # a short horizon keeps these tests fast
 

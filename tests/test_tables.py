@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-import claims
-import tables
+from reproduce import claims
+from reproduce import tables
 
 
 def test_mean_and_standard_error_hand_computed():
@@ -143,7 +143,7 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
         _result(tmp_path, "mix", run, run, [a, a + 2])       # average a + 1, final a + 2
         _result(tmp_path, "ca", run, run, [b, b])
     def paired(*flags):
-        return subprocess.run([sys.executable, "tables.py", "--paired", *flags, str(tmp_path), "mix:ca"],
+        return subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", *flags, str(tmp_path), "mix:ca"],
                               capture_output=True, text=True, check=True).stdout
     # averages: differences 5 and 11 -> 8 +- 3; finals: 6 and 12 -> 9 +- 3
     assert paired() == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
@@ -152,6 +152,6 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
     other.mkdir()
     for run, a in enumerate([-11.0, -25.0]):                  # METHOD@DIR: another directory's files
         _result(other, "mix", run, run, [a, a])
-    out = subprocess.run([sys.executable, "tables.py", "--paired", str(tmp_path), f"mix@{other}:ca"],
+    out = subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", str(tmp_path), f"mix@{other}:ca"],
                          capture_output=True, text=True, check=True).stdout
     assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5

@@ -7,8 +7,8 @@ import os
 import numpy as np
 
 from names import METHOD_NAMES
-from remedies import COLLAPSED
-from tables import ESCAPED as ESCAPE_LEVEL, wilson_interval
+from reproduce.remedies import COLLAPSED
+from reproduce.tables import ESCAPED as ESCAPE_LEVEL, wilson_interval
 
 
 def map_table(directory, cells, methods):

@@ -3,7 +3,7 @@
 # variants per robot and seed, v_g drawn uniformly over the robot's range (the default
 # here: results/locomotion/ROBOT) or as the authors' task files (authors:
 # results/locomotion/velocities-authors/ROBOT), on the same seeds.
-# Usage: bash results/run_locomotion.sh FIRST_SEED LAST_SEED [uniform|authors] [ROBOT ...]
+# Usage: bash reproduce/run_locomotion.sh FIRST_SEED LAST_SEED [uniform|authors] [ROBOT ...]
 # Each seed is one independent environment change: its own v_g before and after, and noise.
 set -euo pipefail
 first=$1; last=$2; shift 2

@@ -2,7 +2,7 @@
 (where its mean curve dips, how many runs dip, when it is back at CA's level), and where
 IW-IES-Mix's mean curve passes SO-CMA's.
 
-    python results/complex_novelty.py [DIR [N_DIR]]     # DIR: results/protocol/case3
+    python -m reproduce.complex_novelty [DIR [N_DIR]]     # DIR: results/protocol/case3
 N_DIR: take -N's files from there instead (another novelty window, say).
 """
 import os
@@ -10,10 +10,9 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-import tables  # noqa: E402
+from reproduce import tables
 
-d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(__file__), "protocol", "case3")
+d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results", "protocol", "case3")
 rs = tables.load(d)
 if sys.argv[2:]:
     rs = [r for r in rs if r["metric"] != "n"] + [r for r in tables.load(sys.argv[2]) if r["metric"] == "n"]

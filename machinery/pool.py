@@ -245,12 +245,12 @@ def ray_pool(processes, initializer=None, initargs=()):
     """Ray's drop-in multiprocessing Pool (ray.util.multiprocessing.Pool) of `processes`
     actors, each running initializer(*initargs) (the Evaluator's: _init_worker) and then
     the same functions as a multiprocessing worker.  Ray is started here if it is not
-    running: on the cluster named by RAY_ADDRESS (this directory shipped as the workers'
+    running: on the cluster named by RAY_ADDRESS (the repository shipped as the workers'
     working_dir), else a local Ray on this machine."""
     import ray                              # optional: requirements-ray.txt
     from ray.util.multiprocessing import Pool
     if not ray.is_initialized():
-        here = os.path.dirname(os.path.abspath(__file__))
+        here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))   # the repository
         if os.environ.get("RAY_ADDRESS"):
             ray.init(runtime_env={"working_dir": here, "excludes": [".git", "results", "runs"]},
                      log_to_driver=False)

@@ -1,14 +1,14 @@
 """Case II, the escape study: does the adapted policy get round the moved square?
 
-    python escape.py trap  --theta seed:0 --out results/escape/trap          # no ES: where theta* freezes
-    python escape.py draws --theta seed:0 --n 30 --methods n --out results/escape/draws/n
-    python escape.py draws --theta seed:0 --n 30 --methods n --remedy sigma --out results/escape/draws/n-sigma
-    python escape.py map   --theta seed:0 --grid 5 --seeds 1 --methods ca,n,mix --out results/escape/map
-    python escape.py cases --case 1 --seeds 0-9 --methods n,mix --remedy sigma --out results/escape/case1/sigma
-    python escape.py summary results/escape/draws/*                        # k/n escapes, Wilson 95%
-    python escape.py mechanism results/escape/draws/seed0/n                # the trap, run by run
-    python escape.py paired results/escape/case1/none results/escape/case1/sigma   # same seeds, paired
-    python escape.py probe --theta seed:0 --draw 1 --generations 200       # sigma needed to unfreeze the trap
+    python -m reproduce.escape trap  --theta seed:0 --out results/escape/trap          # no ES: where theta* freezes
+    python -m reproduce.escape draws --theta seed:0 --n 30 --methods n --out results/escape/draws/n
+    python -m reproduce.escape draws --theta seed:0 --n 30 --methods n --remedy sigma --out results/escape/draws/n-sigma
+    python -m reproduce.escape map   --theta seed:0 --grid 5 --seeds 1 --methods ca,n,mix --out results/escape/map
+    python -m reproduce.escape cases --case 1 --seeds 0-9 --methods n,mix --remedy sigma --out results/escape/case1/sigma
+    python -m reproduce.escape summary results/escape/draws/*                        # k/n escapes, Wilson 95%
+    python -m reproduce.escape mechanism results/escape/draws/seed0/n                # the trap, run by run
+    python -m reproduce.escape paired results/escape/case1/none results/escape/case1/sigma   # same seeds, paired
+    python -m reproduce.escape probe --theta seed:0 --draw 1 --generations 200       # sigma needed to unfreeze the trap
 
 Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
 centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
@@ -36,16 +36,16 @@ import time
 
 import numpy as np
 
-import config
-import escape_tables
-import experiment
+from machinery import config
+from reproduce import escape_tables
+from machinery import experiment
 import nes
-import pool
-import store
+from machinery import pool
+from machinery import store
 import weights
 from names import METHOD_NAMES
-from remedies import REMEDIES, adapt, start_preactivation
-from tables import ESCAPED as ESCAPE_LEVEL, first_above, wilson_interval
+from reproduce.remedies import REMEDIES, adapt, start_preactivation
+from reproduce.tables import ESCAPED as ESCAPE_LEVEL, first_above, wilson_interval
 
 # ---------------------------------------------------------------- counting escapes
 def escape_generation(returns, level=ESCAPE_LEVEL):

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The paper's protocol at full size, one table after another, two jobs at once; every
 # finished job is a results file, so rerunning this script resumes where it stopped.
-# Logs: results/protocol/tableN.log (`python cost.py` reads them).
-# Usage: bash results/run_protocol.sh [TABLE[:SEEDS] ...]   (default: 4 3 2 6 7; 10 changes
+# Logs: results/protocol/tableN.log (`python -m reproduce.cost` reads them).
+# Usage: bash reproduce/run_protocol.sh [TABLE[:SEEDS] ...]   (default: 4 3 2 6 7; 10 changes
 # x 3 seeds each, or x SEEDS: "7:1" runs Table VII's 10 changes with seed 0 only)
 set -uo pipefail
 cd "$(dirname "$0")/.."

@@ -1,12 +1,12 @@
 #!/bin/bash
 # The escape study's runs, in priority order, one at a time on one core (nice 5, 1 worker).
 # Every command resumes (skips finished result files).
-# Usage: bash results/escape_queue.sh AUTHORS_THETA.npz  (the authors' published Case II
+# Usage: bash reproduce/escape_queue.sh AUTHORS_THETA.npz  (the authors' published Case II
 # theta*, layout: theta (d,), b_star (H, 2), tasks (10, 2); the steps that need it are skipped without it)
 cd "$(dirname "$0")/.." || exit 1
 # compute.pids holds this script's PID and the running python's (for SIGSTOP / SIGCONT).
 E=run_
-run_() { nice -n 5 python escape.py "$@" & local pid=$!; printf '%s\n%s\n' $$ $pid > compute.pids; wait $pid; }
+run_() { nice -n 5 python -m reproduce.escape "$@" & local pid=$!; printf '%s\n%s\n' $$ $pid > compute.pids; wait $pid; }
 D=results/escape
 A=${1:-}
 cases() {   # cases REMEDY-OR-LABEL [escape.py flags]: Case I (run.py seeds 0-9) and the complex case (0-4)

@@ -1,7 +1,7 @@
 """The paper's qualitative claims, each checked on our results files and stated as HELD,
 NOT HELD or UNDECIDED (within noise), with the numbers that decide it.
 
-    python claims.py 1=DIR 2=DIR 3=DIR 1-disc=DIR swimmer=DIR ... [table5=DIR]
+    python -m reproduce.claims 1=DIR 2=DIR 3=DIR 1-disc=DIR swimmer=DIR ... [table5=DIR]
 
 TAG=DIR: a column's results directory, as tables.py takes them; table5: Table V's root
 (`python run.py --table 5`).
@@ -12,9 +12,9 @@ import sys
 
 import numpy as np
 
-import tables
+from reproduce import tables
 from names import METHOD_NAMES, ROBOTS, case_name
-from tables import BASE
+from reproduce.tables import BASE
 
 
 def claims(where, runtime=None):

@@ -17,12 +17,12 @@ import time
 
 import numpy as np
 
-import store
-import tables
-from config import PASS_ON, parse_config, protocol_root
-from experiment import methods_of, missing, run, saved_settings, settings, tag
+from machinery import store
+from reproduce import tables
+from machinery.config import PASS_ON, parse_config, protocol_root
+from machinery.experiment import methods_of, missing, run, saved_settings, settings, tag
 from names import BASELINES, METHOD_NAMES, METRICS
-from pool import process_pool, ray_pool, results, stop, submit
+from machinery.pool import process_pool, ray_pool, results, stop, submit
 
 SEEDS = ("seed", "env_seed", "universal_seed")      # differ from job to job of one column
 

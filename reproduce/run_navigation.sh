@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The navigation runs behind docs/report.md's results tables (Cases I and II).
-# Usage: bash results/run_navigation.sh CASE FIRST_SEED LAST_SEED
+# Usage: bash reproduce/run_navigation.sh CASE FIRST_SEED LAST_SEED
 # Each seed is one independent environment change (its own M_1, M_2 and ES noise).
 # defaults/: --metric all with the defaults; literal/: IW-IES-Mix with eq. (18) as printed;
 # paper/: the paper's temperature rule (rho += delta_rho) for the three weighted variants.

@@ -20,10 +20,10 @@ sigma, the first move's spread and the policy's pre-activation at the start.
 """
 import numpy as np
 
-import experiment
+from machinery import experiment
 import nes
 import weights
-from tables import ESCAPED as ESCAPE_LEVEL, first_above
+from reproduce.tables import ESCAPED as ESCAPE_LEVEL, first_above
 
 COLLAPSED = 1e-3          # feature spread (weights.feature_spread) below which behaviours "coincide" in that feature
 REMEDIES = ("none", "newref", "knn", "sigma", "sigma+newref")

@@ -15,10 +15,10 @@ import numpy as np
 import baselines
 import envs_nav
 import nes
-import pool
-import store
+from machinery import pool
+from machinery import store
 import weights
-from config import Config, fail, is_protocol
+from machinery.config import Config, fail, is_protocol
 from names import METHOD_NAMES, METRIC_NAMES, ROBOTS, case_name
 
 # ---------------------------------------------------------------- files

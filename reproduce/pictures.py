@@ -1,7 +1,7 @@
 """Pictures of what the instance weights do (paper Figs. 1-2, eqs. (13), (15), (17), (18)).
 
-    python pictures.py --case 2 --metrics n qu mix --workers 1 --save results/pictures
-    python pictures.py --case hopper --metrics mix --workers 1 --save results/pictures
+    python -m reproduce.pictures --case 2 --metrics n qu mix --workers 1 --save results/pictures
+    python -m reproduce.pictures --case hopper --metrics mix --workers 1 --save results/pictures
 
 One pre-training (experiment.pretrained, cached like run.py's) and one adaptation to M_2 per
 metric, with nes.evolve's monitor recording each generation.  Saves, per run:
@@ -22,11 +22,11 @@ import sys
 
 import numpy as np
 
-import config
-import experiment
+from machinery import config
+from machinery import experiment
 import nes
-import pool
-import store
+from machinery import pool
+from machinery import store
 import weights
 from names import METRIC_NAMES as LABELS, ROBOTS, case_name
 

@@ -3,10 +3,10 @@ the nine methods (issue on the full protocol, Table VII): the same environment c
 (runs 0-2, seed 0 each) drawn uniformly over each robot's range and as the authors' task
 files, every method, beside the paper.
 
-    python results/velocities.py > results/locomotion/velocities.md
+    python -m reproduce.velocities > results/locomotion/velocities.md
 
-Uniform: results/locomotion/ROBOT (bash results/run_locomotion.sh 0 2 and
-results/run_baselines.sh ROBOT 0 2, with --goal-velocities uniform).  The authors'
+Uniform: results/locomotion/ROBOT (bash reproduce/run_locomotion.sh 0 2 and
+reproduce/run_baselines.sh ROBOT 0 2, with --goal-velocities uniform).  The authors'
 velocities: Table VII's protocol runs (results/protocol/caseROBOT, `python run.py --table 7`,
 the robots' default), its runs 0-2 with seed 0 (there `--seed r`, as the uniform set's).
 One difference besides v_g: the uniform set's baselines train their universal policy with
@@ -16,7 +16,7 @@ The jump-start: the return of the first adaptation generation (mean over the run
 Ranking agreement: Kendall's tau (the fraction of method pairs in the same order minus the
 fraction in the opposite order, 1 = the same order) of our nine means against the paper's.
 Also checks that the protocol's IW-IES files of runs 0-2 equal those of
-`bash results/run_locomotion.sh 0 2 authors` (results/locomotion/velocities-authors), run
+`bash reproduce/run_locomotion.sh 0 2 authors` (results/locomotion/velocities-authors), run
 separately.
 """
 import itertools
@@ -25,11 +25,10 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-import tables  # noqa: E402
-from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS  # noqa: E402
+from reproduce import tables
+from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results")
 METHODS = list(BASELINES) + list(METRICS)
 
 
@@ -120,7 +119,7 @@ def robot_report(robot, runs):
 if __name__ == "__main__":
     runs = [int(r) for r in sys.argv[1:]] or [0, 1, 2]
     print("# The robots' goal velocities: uniform draws against the authors' task files\n")
-    print("`python results/velocities.py" + (" " + " ".join(sys.argv[1:]) if sys.argv[1:] else "")
+    print("`python -m reproduce.velocities" + (" " + " ".join(sys.argv[1:]) if sys.argv[1:] else "")
           + "`: a cell is the mean +- standard error over the runs (changes) it has (n).\n")
     print("\n\n".join(robot_report(robot, runs) for robot in ROBOTS))
     print("\n## Table VII, every run of the protocol (the authors' velocities)\n")

@@ -1,12 +1,12 @@
 """Speed of one ES generation at the paper's settings, measured in one run (not a test).
 
-    python benchmark.py                 # Cases I and II, --workers 1 and 2, both paths
-    python benchmark.py --generations 50 --cases 1
-    python benchmark.py --robots swimmer hopper halfcheetah --cases
-    python benchmark.py --shares --cases    # where a rollout's time goes, per environment
-    python benchmark.py --ray halfcheetah --cases   # Ray's Pool against multiprocessing's
-    python benchmark.py --machine --cases   # noise table, parallel slowdown, GIL switch interval
-    python benchmark.py --protocol --cases  # CPU-hours of the paper's whole protocol (cost.py)
+    python -m reproduce.benchmark                 # Cases I and II, --workers 1 and 2, both paths
+    python -m reproduce.benchmark --generations 50 --cases 1
+    python -m reproduce.benchmark --robots swimmer hopper halfcheetah --cases
+    python -m reproduce.benchmark --shares --cases    # where a rollout's time goes, per environment
+    python -m reproduce.benchmark --ray halfcheetah --cases   # Ray's Pool against multiprocessing's
+    python -m reproduce.benchmark --machine --cases   # noise table, parallel slowdown, GIL switch interval
+    python -m reproduce.benchmark --protocol --cases  # CPU-hours of the paper's whole protocol (cost.py)
 
 Prints, per case, worker count and path (lockstep: pool.rollouts, the default; readable:
 nes.rollout per episode, Evaluator(lockstep=False)), seconds per generation of nes.evolve
@@ -36,11 +36,11 @@ import types
 
 import numpy as np
 
-import cost
+from reproduce import cost
 import envs_nav
 import nes
-import pool
-import tables
+from machinery import pool
+from reproduce import tables
 import weights
 
 AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40, 16: 0.35}  # their Case I numbers (docs/paper-notes.md)

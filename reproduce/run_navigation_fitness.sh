@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Eq. (13) with the raw returns as f (as printed) instead of the authors' rank utility.
-# Usage: bash results/run_navigation_fitness.sh CASE FIRST_SEED LAST_SEED
+# Usage: bash reproduce/run_navigation_fitness.sh CASE FIRST_SEED LAST_SEED
 set -euo pipefail
 case=$1; first=$2; last=$3
 out=results/navigation/case$case

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The baseline runs behind docs/report.md's Tables II, III and VII.
-# Usage: bash results/run_baselines.sh CASE FIRST_SEED LAST_SEED [--discrepancy]
+# Usage: bash reproduce/run_baselines.sh CASE FIRST_SEED LAST_SEED [--discrepancy]
 #   CASE: 1, 2, 3 (navigation) or swimmer, hopper, halfcheetah (locomotion).
 # Seed s uses the same M_1 -> M_2 as IW-IES's seed s in results/navigation/case*/defaults
 # (results/locomotion/ROBOT for the robots), so the four baselines land beside the five

@@ -1,8 +1,8 @@
 """What the paper's protocol costs: estimated from measured per-generation costs, and
 measured from what the protocol's runs left on disk.
 
-    python cost.py                        # measured: results/protocol/table*.log and its results files
-    python cost.py --estimate             # estimated (run it on an idle machine; benchmark.py --protocol)
+    python -m reproduce.cost                        # measured: results/protocol/table*.log and its results files
+    python -m reproduce.cost --estimate             # estimated (run it on an idle machine; benchmark.py --protocol)
 
 The estimate: Tables II-VII, every column of tables.TABLES with all its methods, 10
 environment changes x 3 seeds, the per-case generation counts of config.CASE_DEFAULTS,
@@ -33,8 +33,8 @@ import numpy as np
 
 import envs_nav
 import nes
-import pool
-import tables
+from machinery import pool
+from reproduce import tables
 
 
 def make_env_of(name):
@@ -144,7 +144,7 @@ def estimate(generations, seeds=3, changes=10, cluster=64):
     from per-generation and per-episode CPU costs measured here, and wall-clock on this
     machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
     import baselines
-    import config
+    from machinery import config
     print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
           " all at full length (H steps an episode)")
     cost = {}

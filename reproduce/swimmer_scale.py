@@ -2,14 +2,14 @@
 what a swimmer that does not move, random policies (FS's start) and our pre-trained
 theta* score at the authors' goal velocities, and how fast they move.
 
-    python results/swimmer_scale.py > results/locomotion/swimmer-scale.txt
-    python results/swimmer_scale.py --floor-contacts >> results/locomotion/swimmer-scale.txt
+    python -m reproduce.swimmer_scale > results/locomotion/swimmer-scale.txt
+    python -m reproduce.swimmer_scale --floor-contacts >> results/locomotion/swimmer-scale.txt
 
 --floor-contacts: the swimmer's capsules collide with the floor (the old gym model file
 had contype/conaffinity 1 and relied on `collision="predefined"`, which later MuJoCo
 versions dropped), to test whether floor contact explains the paper's lower returns.
 
-Uses the theta* that `bash results/run_locomotion.sh 0 2 authors` pre-trained (seeds 0-2,
+Uses the theta* that `bash reproduce/run_locomotion.sh 0 2 authors` pre-trained (seeds 0-2,
 cached in results/locomotion/cache); a seed whose theta* is not cached is pre-trained
 (about 1 min).
 """
@@ -19,12 +19,11 @@ import sys
 import mujoco
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-import envs_mujoco  # noqa: E402
-import nes  # noqa: E402
-from config import parse_config  # noqa: E402
-from experiment import pretrained  # noqa: E402
-from pool import Evaluator  # noqa: E402
+import envs_mujoco
+import nes
+from machinery.config import parse_config
+from machinery.experiment import pretrained
+from machinery.pool import Evaluator
 
 H = 100
 
@@ -84,7 +83,7 @@ def main():
 
 
 def env_factory(cfg):
-    from experiment import env_factory as make
+    from machinery.experiment import env_factory as make
     return make(cfg.case, cfg.horizon, cfg.goal_velocities)
 
 

@@ -1,12 +1,12 @@
 """Tables and figures from results files: mean +- standard error, 95% bootstrap bands.
 
-    python tables.py results/navigation/case1/defaults results/navigation/case2/defaults
-    python tables.py --runs results/navigation/case2/defaults     # one line per run
-    python tables.py --runs --above -10 results/navigation/case1/defaults
-    python tables.py --paired [--final] results/protocol/case3 mix:so-cma n:ca   # paired over the changes
-    python tables.py --paired results/protocol/case3 n@results/navigation/case3/window83/protocol/case3:ca  # METHOD@DIR
-    python tables.py --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
-    python tables.py --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
+    python -m reproduce.tables results/navigation/case1/defaults results/navigation/case2/defaults
+    python -m reproduce.tables --runs results/navigation/case2/defaults     # one line per run
+    python -m reproduce.tables --runs --above -10 results/navigation/case1/defaults
+    python -m reproduce.tables --paired [--final] results/protocol/case3 mix:so-cma n:ca   # paired over the changes
+    python -m reproduce.tables --paired results/protocol/case3 n@results/navigation/case3/window83/protocol/case3:ca  # METHOD@DIR
+    python -m reproduce.tables --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
+    python -m reproduce.tables --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
 
 Reads every `case*_*_change*_seed*.json` that run.py (experiment.py) wrote under the given directories and
 prints a Markdown table like the paper's Table IV: one row per method, one column per
@@ -28,7 +28,7 @@ import sys
 
 import numpy as np
 
-import store
+from machinery import store
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
 
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Novelty with eq. (14) read literally (L2 norm of the whole trace) instead of eq. (20).
-# Usage: bash results/run_navigation_distance.sh CASE FIRST_SEED LAST_SEED
+# Usage: bash reproduce/run_navigation_distance.sh CASE FIRST_SEED LAST_SEED
 set -euo pipefail
 case=$1; first=$2; last=$3
 out=results/navigation/case$case
