@@ -290,13 +290,13 @@ class Robust:
 
     def pretrain(self, evaluator, theta, tasks, cfg, seed_key, progress=None):
         theta, returns, _ = nes.evolve(evaluator, theta, tasks, cfg.generations, cfg.pretrain_lr,
-                                       cfg.sigma, cfg.pop, seed_key, progress=progress)
+                                       cfg.sigma, cfg.pop, seed_key, hook=nes.reporting(progress))
         return theta, returns
 
     def transfer(self, evaluator, theta, task, cfg, seed_key, progress=None):
         """Fine-tune in the new environment: the unperturbed theta's return per generation."""
         return nes.evolve(evaluator, theta, task, cfg.generations, cfg.lr, cfg.sigma, cfg.pop,
-                          seed_key, progress=progress)[1]
+                          seed_key, hook=nes.reporting(progress))[1]
 
 
 class Hist(Robust):

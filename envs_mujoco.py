@@ -62,6 +62,10 @@ class Locomotion(gymnasium.Env):
     # 'authors': M_1's v_g and the intervals new v_g come from in the authors' published
     # task files (saves/<robot>/tasks.npy of their repository), one interval picked at random
     authors_v = (0.5, ((0.0, 1.0),))
+    # 'paper': the v_g of the ten runs the paper's Table VII averages, in their order: the
+    # rows of the authors' task file that their aggregation script keeps (data_process.py,
+    # data_stats(), first public commit 54c9e3b; docs/paper-notes.md); M_1 as 'authors'
+    paper_v = (0.5,) * 10
     task_dim = 1
 
     def __init__(self, horizon=100, velocities="authors"):
@@ -91,15 +95,22 @@ class Locomotion(gymnasium.Env):
 
     # ------------------------------------------------------------ tasks
     def original_task(self, rng):
-        """M_1's v_g: drawn like a new one ('uniform'), or the authors' ('authors')."""
-        if self.velocities == "authors":
+        """M_1's v_g: drawn like a new one ('uniform'), or the authors' ('authors', 'paper')."""
+        if self.velocities in ("authors", "paper"):
             return np.array([self.authors_v[0]])
         return self.sample_task(rng)
 
+    def paper_task(self, i):
+        """The v_g of run i of the paper's Table VII (i mod 10): the set 'paper' takes no
+        random numbers, run r's change k has paper_task(r + k - 1)."""
+        return np.array([self.paper_v[i % len(self.paper_v)]])
+
     def sample_task(self, rng):
         """A new v_g: uniform in the robot's range ('uniform'), or uniform in one of the
-        authors' intervals, each as likely ('authors')."""
-        if self.velocities == "authors":
+        authors' intervals, each as likely ('authors'; also 'paper', whose runs take
+        paper_task instead: this is the distribution its rows were drawn from, which the
+        baselines pre-train over)."""
+        if self.velocities in ("authors", "paper"):
             intervals = self.authors_v[1]
             return np.array([rng.uniform(*intervals[rng.integers(len(intervals))])])
         return np.array([rng.uniform(*self.v_range)])
@@ -174,12 +185,14 @@ class Swimmer(Locomotion):
     xml, frame_skip, skip_qpos, reset_noise = "swimmer.xml", 4, 2, 0.1
     c, ctrl_cost, v_range = 2.0, 1e-4, (0.0, 0.5)
     authors_v = (0.2, ((0.38, 0.42),))
+    paper_v = (0.38, 0.39, 0.41, 0.42, 0.38, 0.42, 0.39, 0.41, 0.42, 0.40)   # rows 0 1 3 4 5 9 11 13 14 17
 
 
 class Hopper(Locomotion):
     xml, frame_skip, reset_noise = "hopper.xml", 4, 5e-3
     c, ctrl_cost, v_range = 2.0, 1e-2, (0.0, 1.0)
     authors_v = (0.5, ((0.10, 0.20), (0.80, 0.90)))
+    paper_v = (0.80, 0.90, 0.80, 0.85, 0.80, 0.85, 0.90, 0.80, 0.85, 0.85)   # rows 20 25 26 27 29-33, 33 twice
 
     def _obs(self):
         qvel = np.minimum(np.maximum(self.qvel, -10.0), 10.0)    # np.clip's numbers, faster
@@ -197,6 +210,7 @@ class HalfCheetah(Locomotion):
     xml, frame_skip, reset_noise = "half_cheetah.xml", 5, 0.1
     c, ctrl_cost, v_range = 1.0, 1e-2, (0.0, 2.0)
     authors_v = (0.5, ((0.1, 0.5), (0.8, 2.0)))
+    paper_v = (1.4, 1.6, 1.8, 2.0, 1.4, 1.6, 2.0, 1.4, 1.6, 2.0)   # rows 6-9 16 17 19 26 27 29
 
     def _obs(self):
         """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 8."""
@@ -209,7 +223,7 @@ class HalfCheetah(Locomotion):
 
 
 ROBOTS = dict(zip(names.ROBOTS, (Swimmer, Hopper, HalfCheetah)))      # names.py's order
-VELOCITIES = ("uniform", "authors")
+VELOCITIES = ("uniform", "authors", "paper")
 
 
 def make(robot, horizon=100, velocities="authors"):

@@ -174,35 +174,3 @@ def make_weight_fn(metric, b_star, cfg):
             return mixing_weights(N, Qu, rho_q(g))
         return product_mixing_weights(N, Qu, rho_n(g), rho_q(g))
     return weight_fn
-
-
-# ---------------------------------------------------------------- beyond the paper (escape.py)
-def behaviour_spread(b, distance=nav_distance):
-    """How far apart the population's behaviours are: the mean over the m instances of
-    the distance (eq. (20) by default) from each behaviour to the population's mean
-    behaviour.  b (m, H, 2) -> a number >= 0; 0 when every instance did the same thing,
-    in which case no weighting of the instances by their behaviour can tell them apart."""
-    b = np.asarray(b, dtype=float)
-    return float(np.mean(distance(b, b.mean(axis=0))))
-
-
-def feature_spread(b):
-    """The population's spread per behaviour feature: for each feature (x and y of a
-    navigation trace; the offset of a locomotion one) the standard deviation over the m
-    instances, averaged over the H steps.  b (m, H, F) -> (F,); b (m, H) -> (1,).
-    A feature whose spread is ~0 is one in which every instance did the same thing (in
-    Case II's first-step trap: y, every instance stopped at the same height)."""
-    sd = np.asarray(b, dtype=float).std(axis=0)          # (H, F) or (H,)
-    return sd.reshape(sd.shape[0], -1).mean(axis=0)
-
-
-def knn_novelty(b, archive, k=10, distance=nav_distance):
-    """Novelty as in NS-ES (Conti et al. 2018): the mean distance from each behaviour to
-    its k nearest neighbours in an archive of past behaviours (eq. (14)'s distance, here
-    eq. (20), to many references instead of the single b(pi_theta*)).
-
-    b (m, H, 2), archive (A, H, 2) with A >= 1 -> (m,); k is capped at A."""
-    archive = np.asarray(archive, dtype=float)
-    d = np.stack([distance(archive, bi) for bi in np.asarray(b, dtype=float)])   # (m, A)
-    k = min(k, archive.shape[0])
-    return np.sort(d, axis=1)[:, :k].mean(axis=1)

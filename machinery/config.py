@@ -32,13 +32,13 @@ CASE_DEFAULTS = {
               goal_velocities="uniform"),
     "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                     rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0,
-                    goal_velocities="authors"),
+                    goal_velocities="paper"),
     "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                    rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0,
-                   goal_velocities="authors"),
+                   goal_velocities="paper"),
     "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                         rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0,
-                        goal_velocities="authors"),
+                        goal_velocities="paper"),
 }
 
 
@@ -71,11 +71,14 @@ class Config:
                             "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
     goal_velocities: Optional[str] = field(default=None, metadata={
-        "help": "robots: how v_g is drawn: authors (as the authors' task files: M_1 at 0.2 / 0.5 / "
-                "0.5, new v_g in 0.38-0.42 (Swimmer), 0.10-0.20 or 0.80-0.90 (Hopper), 0.1-0.5 or "
-                "0.8-2.0 (HalfCheetah)) or uniform (M_1 and each new v_g uniform over the robot's "
-                "range) (default: authors for the robots; the navigation cases record uniform)",
-        "choices": ["uniform", "authors"]})
+        "help": "robots: how v_g is chosen: paper (the ten runs the paper's Table VII averages, "
+                "run r takes the r-th (mod 10) v_g its authors' aggregation kept: 0.38-0.42 "
+                "(Swimmer), 0.80-0.90 (Hopper), 1.4-2.0 (HalfCheetah); M_1 as authors), authors "
+                "(as the authors' task files: M_1 at 0.2 / 0.5 / 0.5, new v_g in 0.38-0.42, "
+                "0.10-0.20 or 0.80-0.90, 0.1-0.5 or 0.8-2.0) or uniform (M_1 and each new v_g "
+                "uniform over the robot's range) (default: paper for the robots; the navigation "
+                "cases record uniform)",
+        "choices": ["uniform", "authors", "paper"]})
     env_seed: Optional[int] = arg(None, "seed of the environment sequence (default: --seed)")
     changes: int = arg(1, "K environment changes M_1 -> ... -> M_{K+1}")
     pop: int = arg(16, "population m (even: m/2 antithetic pairs)")
@@ -94,6 +97,10 @@ class Config:
     distance: str = arg("mean", "behaviour distance for novelty: mean (eq. (20) / (22), mean "
                         "distance per step) or l2 (eq. (14), L2 norm of the whole behaviour)",
                         choices=weights.DISTANCES)
+    novelty_ref: str = arg("old", "-N and -Mix: whose behaviour eq. (14) measures novelty against: old "
+                           "(theta*'s in the environment it learned in, the paper's) or new (theta*'s in "
+                           "the new environment: the remedy that lets Case II escape, docs/case2.md)",
+                           choices=["old", "new"])
     rho_n: Optional[float] = per_case("initial novelty temperature rho_N")
     rho_q: Optional[float] = per_case("initial quality temperature rho_Qu")
     decay_n: Optional[float] = per_case("authors' schedule: fraction of generations over which 1/rho_N falls to 0")
@@ -182,7 +189,7 @@ def is_protocol(cfg):
 # The protocol passes these on to every job; its own are PROTOCOL_OWN, and --runs/--seeds
 # without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.
 PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
-           "fitness", "schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
+           "fitness", "schedule", "mixing", "distance", "novelty_ref", "rho_n", "rho_q", "decay_n", "decay_q",
            "delta_rho_n", "delta_rho_q", "goal_velocities", "start_method")
 PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
 ONE_CASE = ("case", "metric", "baseline", "discrepancy")
@@ -214,6 +221,9 @@ def check_mode(cfg):
                 fail(f"{flag(name)} applies only with {what}")
     if "goal_velocities" in cfg.given and cfg.case not in ROBOTS and not (cfg.table or cfg.figure):
         fail(f"--goal-velocities applies only to the robots, not case {cfg.case}")
+    if ("novelty_ref" in cfg.given and not (cfg.table or cfg.figure)
+            and cfg.metric not in ("n", "mix", "all")):
+        fail(f"--novelty-ref applies only to -N and -Mix (--metric n, mix or all), not --metric {cfg.metric}")
     for name in ("delta_rho_n", "delta_rho_q"):
         if name in cfg.given and cfg.schedule != "paper":
             fail(f"{flag(name)} applies only with --schedule paper")

@@ -31,6 +31,7 @@ DEFAULTS["goal_velocities"] = "uniform"      # what every run drew before the fl
 IWIES = ("pretrain_generations", "fitness")
 WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
             "delta_rho_n", "delta_rho_q")
+NOVELTY = ("novelty_ref",)         # -N and -Mix only; added after format 2: a file without it had "old"
 
 
 def settings(cfg, method):
@@ -39,7 +40,8 @@ def settings(cfg, method):
     get = ((lambda name: cfg.get(name, DEFAULTS[name])) if isinstance(cfg, dict)
            else functools.partial(getattr, cfg))
     names = COMMON + (("universal_seed",) if method in baselines.BASELINES else
-                      IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ()))
+                      IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ())
+                      + (NOVELTY if method in ("n", "mix") else ()))
     out = {name: get(name) for name in names}
     for name in ("env_seed", "universal_seed"):         # None means: --seed
         if name in out and out[name] is None:
@@ -49,7 +51,10 @@ def settings(cfg, method):
 
 def saved_settings(r):
     """A results file's settings: its own (format 2) or derived from its config (format 1)."""
-    return r.get("settings") or settings(r.get("config", {}), r["metric"])
+    if not r.get("settings"):
+        return settings(r.get("config", {}), r["metric"])
+    later = {k: DEFAULTS[k] for k in NOVELTY} if r["metric"] in ("n", "mix") else {}
+    return {**later, **r["settings"]}
 
 
 def cache_dir(cfg):
@@ -66,7 +71,7 @@ def pretrained(cfg, evaluator, task, log):
 
     def compute():
         theta, b, returns = nes.pretrain(evaluator, task, cfg, cfg.seed,
-                                         progress(cfg, "pre-train", cfg.pretrain_generations, log))
+                                         nes.reporting(progress(cfg, "pre-train", cfg.pretrain_generations, log)))
         return dict(theta=theta, behaviour=b, returns=np.array(returns))
     z = store.cached(cache_dir(cfg), f"pretrain-case{cfg.case}", key, compute, log, "pre-trained theta*")
     return z["theta"], z["behaviour"], z["returns"].tolist()
@@ -134,10 +139,14 @@ def env_factory(case, horizon, velocities="authors"):
 
 
 def draw_tasks(cfg, env):
-    """[task of M_1, ..., task of M_{K+1}] from --env-seed (default --seed)."""
-    rng = np.random.default_rng([cfg.seed if cfg.env_seed is None else cfg.env_seed, 4])
+    """[task of M_1, ..., task of M_{K+1}] from --env-seed (default --seed).  The robots'
+    'paper' velocities are no draw: run r's change k is the paper's run r + k - 1."""
+    run = cfg.seed if cfg.env_seed is None else cfg.env_seed
+    rng = np.random.default_rng([run, 4])
     if cfg.discrepancy:
         return baselines.discrepancy_tasks(rng, cfg.changes)
+    if getattr(env, "velocities", None) == "paper":
+        return [env.original_task(rng)] + [env.paper_task(run + k) for k in range(cfg.changes)]
     return [env.original_task(rng)] + [env.sample_task(rng) for _ in range(cfg.changes)]
 
 
@@ -166,6 +175,8 @@ def run_baseline(cfg, method, make_env, record, log):
         key = dict(baseline=method.name, case=cfg.case, discrepancy=cfg.discrepancy, seed=useed,
                    pop=cfg.pop, sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.generations,
                    lr=cfg.pretrain_lr, version=1)
+        if cfg.case in ROBOTS:        # the distribution it trains over ('paper' draws as 'authors')
+            key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)
         theta_u = store.cached(cache_dir(cfg), f"universal-{method.name}-case{cfg.case}", key, compute,
                                log, f"{method.label}'s universal policy")["theta"]
         for k in range(1, cfg.changes + 1):
@@ -208,7 +219,7 @@ def run(cfg, log=print):
                     stats = {}
                     label = lambda k, m=metric: f"{METRIC_NAMES[m]} change {k}/{cfg.changes}"  # noqa: E731
                     changes = nes.iwies(evaluator, cfg.tasks, metric, cfg, cfg.seed, start,
-                                        lambda k: progress(cfg, label(k), cfg.generations, log),
+                                        lambda k: nes.reporting(progress(cfg, label(k), cfg.generations, log)),
                                         make_weight_fn=recording(cfg, stats))
                     clock = time.perf_counter()
                     for k, _, returns, _ in changes:

@@ -44,6 +44,7 @@ from machinery import pool
 from machinery import store
 import weights
 from names import METHOD_NAMES
+from reproduce import remedies
 from reproduce.remedies import REMEDIES, adapt, start_preactivation
 from reproduce.tables import ESCAPED as ESCAPE_LEVEL, first_above, wilson_interval
 
@@ -283,7 +284,7 @@ def cmd_probe(a):
             _, _, f, b = ev.evaluate(th, sq, [(0, 14, k) for k in range(cfg.pop // 2)], s, 0)
             move = b[:, 1] - b[:, 0]
             print(f"sigma {s}: first-move sd (x, y) {move.std(axis=0).round(4)}, feature spread "
-                  f"{weights.feature_spread(b).round(4)}, returns {f.min():.1f} to {f.max():.1f}")
+                  f"{remedies.feature_spread(b).round(4)}, returns {f.min():.1f} to {f.max():.1f}")
 
 
 def draw_freeze(path, theta, marks, label, fine=81):

@@ -92,8 +92,8 @@ def paired(base, directories):
 def mechanism(directory):
     """Markdown, one line per Case II run of `directory`: the square, whether theta*
     freezes after its first step there, the escape generation, the population's behaviour
-    spread (weights.behaviour_spread) at generations 1, 50, 100 and 300, the first
-    generation some feature's spread (weights.feature_spread; older files: the first
+    spread (remedies.behaviour_spread) at generations 1, 50, 100 and 300, the first
+    generation some feature's spread (remedies.feature_spread; older files: the first
     move's y) fell below COLLAPSED, the spread of the first move in y at 1 and 100, and
     the last layer's pre-activation (y) at the start at generations 1, 100 and the last."""
     def at(xs, g):

@@ -8,7 +8,8 @@ set -euo pipefail
 p=results/protocol; out=results/report
 mkdir -p "$out"
 c1="1=$p/case1"; c2="2=$p/case2"; c3="3=$p/case3"; disc="1-disc=$p/case1-disc"
-robots="swimmer=$p/caseswimmer hopper=$p/casehopper halfcheetah=$p/casehalfcheetah"
+a=results/locomotion/authors-10x1
+robots="swimmer=$a/caseswimmer hopper=$a/casehopper halfcheetah=$a/casehalfcheetah"
 {
   echo "# Our results laid out as the paper's tables"
   echo

@@ -4,7 +4,7 @@
     python -m reproduce.pictures --case hopper --metrics mix --workers 1 --save results/pictures
 
 One pre-training (experiment.pretrained, cached like run.py's) and one adaptation to M_2 per
-metric, with nes.evolve's monitor recording each generation.  Saves, per run:
+metric, with nes.evolve's hook recording each generation.  Saves, per run:
   map        (navigation) start, goal, obstacle or puddles; theta*'s trajectory in M_1;
              the adapting policy's trajectory in M_2 at a few generations (Figs. 1-2);
   xpos       (robots) the centre of mass's x offset over time against the line v_g t;
@@ -56,10 +56,15 @@ def inverse_temperatures(metric, cfg, g):
     return {f"inv_rho_{s}": 1.0 / rho[s](g) for s in names}
 
 
+def plain_gradient(info):
+    """Eq. (8) on the same generation (w = 1): what eq. (13) would have been unweighted."""
+    return nes.weighted_gradient(info["eps"], info["u"], np.ones(len(info["u"])), info["sigma"])
+
+
 def telemetry(g, info, inv_rho):
-    """One generation's numbers from nes.evolve's monitor info (see nes.evolve)."""
+    """One generation's numbers from nes.evolve's hook info (see nes.evolve)."""
     return dict(g=g, r_theta=info["r_theta"], ess=effective_sample_size(info["w"]),
-                max_w=float(np.max(info["w"])), cos=cosine(info["grad"], info["grad_plain"]),
+                max_w=float(np.max(info["w"])), cos=cosine(info["grad"], plain_gradient(info)),
                 **inv_rho)
 
 
@@ -67,7 +72,7 @@ def telemetry(g, info, inv_rho):
 def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
           make_weight_fn=weights.make_weight_fn):
     """Change 1 of nes.iwies from theta* (the same seed keys as run.py's, so the same run),
-    watched by a monitor.
+    watched by nes.evolve's hook.
 
     make_weight_fn(metric, b_star, cfg) -> weight_fn (exercises pass their own).
     Returns dict(returns, rows: one telemetry dict a generation, thetas: {g: theta before
@@ -84,7 +89,7 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
             out["populations"][g] = dict(f=info["f"].copy(), b=info["b"].copy())
 
     _, theta, out["returns"], _ = next(nes.iwies(evaluator, cfg.tasks[:2], metric, cfg, cfg.seed,
-                                                 (theta_star, b_star), monitor=monitor,
+                                                 (theta_star, b_star), hook=lambda k: monitor,
                                                  make_weight_fn=make_weight_fn))
     out["thetas"][cfg.generations] = theta
     return out

@@ -88,7 +88,7 @@ def same_files(a_results, b_results):
 
 def robot_report(robot, runs):
     files = {"uniform": seed0_files(os.path.join(HERE, "locomotion", robot), runs),
-             "authors": seed0_files(os.path.join(HERE, "protocol", f"case{robot}"), runs)}
+             "authors": seed0_files(os.path.join(HERE, "locomotion", "authors-10x1", f"case{robot}"), runs)}
     uniform_runs, authors_runs = per_run(files["uniform"]), per_run(files["authors"])
     uniform, authors = means(uniform_runs), means(authors_runs)
     paper = PAPER[robot]
@@ -124,7 +124,7 @@ if __name__ == "__main__":
     print("\n\n".join(robot_report(robot, runs) for robot in ROBOTS))
     print("\n## Table VII, every run of the protocol (the authors' velocities)\n")
     for robot in ROBOTS:
-        all_runs = per_run(seed0_files(os.path.join(HERE, "protocol", f"case{robot}"), range(1000)))
+        all_runs = per_run(seed0_files(os.path.join(HERE, "locomotion", "authors-10x1", f"case{robot}"), range(1000)))
         if len(all_runs) > 1:
             tau, lo, hi, k = tau_band(all_runs, PAPER[robot])
             print(f"- {robot}: {ranking({m: np.mean(v) for m, v in all_runs.items()})}; Kendall's tau against "

@@ -1,4 +1,6 @@
 """envs_mujoco.py: the Gymnasium API, sizes, the reward formula, termination, behaviour."""
+import json
+import os
 import warnings
 
 import numpy as np
@@ -10,6 +12,7 @@ import nes
 from machinery import pool
 
 SIZES = {"swimmer": (8, 2), "hopper": (11, 3), "halfcheetah": (20, 6)}
+ROBOTS = list(SIZES)
 
 
 @pytest.mark.parametrize("robot", SIZES)
@@ -102,3 +105,40 @@ def test_loaded_model_simulates_exactly_like_the_package_file(xml):
         mujoco.mj_step(reference, d1)
         mujoco.mj_step(ours, d2)
     np.testing.assert_array_equal(d1.qpos, d2.qpos)
+
+
+# The v_g of the ten runs the paper's Table VII averages (the rows of the authors' task
+# files their aggregation keeps, in order), written out here as the check of envs_mujoco's.
+PAPER_V = {"swimmer": [0.38, 0.39, 0.41, 0.42, 0.38, 0.42, 0.39, 0.41, 0.42, 0.40],
+           "hopper": [0.80, 0.90, 0.80, 0.85, 0.80, 0.85, 0.90, 0.80, 0.85, 0.85],
+           "halfcheetah": [1.4, 1.6, 1.8, 2.0, 1.4, 1.6, 2.0, 1.4, 1.6, 2.0]}
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_paper_velocities_run_r_takes_the_rth_selected_row(robot):
+    from machinery import config, experiment
+    env = envs_mujoco.make(robot, 10, "paper")
+    m1 = {"swimmer": 0.2}.get(robot, 0.5)
+    for r in (0, 3, 9, 13):
+        cfg = config.parse_config(["--case", robot, "--env-seed", str(r), "--changes", "2"])
+        assert cfg.goal_velocities == "paper"                      # the robots' default
+        tasks = experiment.draw_tasks(cfg, env)
+        assert [float(t[0]) for t in tasks] == [m1, PAPER_V[robot][r % 10], PAPER_V[robot][(r + 1) % 10]]
+    rng = np.random.default_rng(0)                                 # the baselines' distribution:
+    drawn = [float(env.sample_task(rng)[0]) for _ in range(200)]   # the authors' intervals
+    authors = envs_mujoco.make(robot, 10, "authors")
+    assert drawn == [float(authors.sample_task(r)[0]) for r in [np.random.default_rng(0)] for _ in range(200)]
+
+
+def test_a_robot_run_records_the_paper_velocity_of_its_env_seed(tmp_path):
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    p = subprocess.run([sys.executable, "run.py", "--case", "hopper", "--metric", "ca", "--env-seed", "3",
+                        "--pretrain-generations", "1", "--generations", "1", "--pop", "2", "--horizon", "5",
+                        "--workers", "1", "--quiet", "--out", str(tmp_path)], cwd=root, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    with open(tmp_path / "casehopper_ca_change1_seed0.json") as fh:
+        r = json.load(fh)
+    assert r["tasks"] == [[0.5], [0.85]] and r["settings"]["goal_velocities"] == "paper"

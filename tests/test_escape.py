@@ -65,14 +65,14 @@ def test_paper_squares_are_the_same_draws_and_inside_the_box():
 # ---------------------------------------------------------------- collapse detector, remedies
 def test_behaviour_spread_on_hand_made_populations():
     same = np.tile(np.array([[0.0, -0.5], [0.0, -0.4], [0.0, -0.4]]), (16, 1, 1))
-    assert weights.behaviour_spread(same) < 1e-15                # 0 up to the mean's rounding
+    assert remedies.behaviour_spread(same) < 1e-15                # 0 up to the mean's rounding
     two = np.zeros((2, 3, 2))
     two[0, :, 0], two[1, :, 0] = 0.3, -0.3              # mean trace at x = 0, each 0.3 from it
-    assert weights.behaviour_spread(two) == pytest.approx(0.3)
+    assert remedies.behaviour_spread(two) == pytest.approx(0.3)
     one_moves = np.zeros((4, 2, 2))
     one_moves[0, 1] = [0.4, 0.0]                        # one of 4 moves 0.4 at step 2 of 2
     # mean trace at step 2 is (0.1, 0): distances per step (0, 0.3) and 3 x (0, 0.1) -> mean 0.075
-    assert weights.behaviour_spread(one_moves) == pytest.approx((0.15 + 3 * 0.05) / 4)
+    assert remedies.behaviour_spread(one_moves) == pytest.approx((0.15 + 3 * 0.05) / 4)
 
 
 def test_knn_novelty_on_a_hand_made_archive():
@@ -80,20 +80,20 @@ def test_knn_novelty_on_a_hand_made_archive():
     archive[1, :, 0], archive[2, :, 0] = 1.0, 3.0       # references at x = 0, 1, 3
     b = np.zeros((2, 2, 2))
     b[1, :, 0] = 2.0                                    # instances at x = 0 and x = 2
-    assert np.allclose(weights.knn_novelty(b, archive, k=1), [0.0, 1.0])
-    assert np.allclose(weights.knn_novelty(b, archive, k=2), [0.5, 1.0])
-    assert np.allclose(weights.knn_novelty(b, archive, k=10), [4 / 3, 4 / 3])   # k capped at 3
+    assert np.allclose(remedies.knn_novelty(b, archive, k=1), [0.0, 1.0])
+    assert np.allclose(remedies.knn_novelty(b, archive, k=2), [0.5, 1.0])
+    assert np.allclose(remedies.knn_novelty(b, archive, k=10), [4 / 3, 4 / 3])   # k capped at 3
     # one reference: eq. (14) with eq. (20), the paper's novelty
-    assert np.allclose(weights.knn_novelty(b, archive[:1], k=10), weights.novelty(b, archive[0]))
+    assert np.allclose(remedies.knn_novelty(b, archive[:1], k=10), weights.novelty(b, archive[0]))
 
 
 def test_feature_spread_on_hand_made_populations():
     b = np.zeros((4, 3, 2))
     b[::2, :, 0] = 0.2                                  # x: half at 0, half at 0.2 -> sd 0.1; y: all 0
-    assert np.allclose(weights.feature_spread(b), [0.1, 0.0])
+    assert np.allclose(remedies.feature_spread(b), [0.1, 0.0])
     b[:2, 2, 1] = 0.3                                   # y differs at one step of three: sd 0.15 there
-    assert np.allclose(weights.feature_spread(b), [0.1, 0.05])
-    assert np.allclose(weights.feature_spread(np.array([[0.0, 0.0], [2.0, 4.0]])), [1.5])   # (m, H) offsets
+    assert np.allclose(remedies.feature_spread(b), [0.1, 0.05])
+    assert np.allclose(remedies.feature_spread(np.array([[0.0, 0.0], [2.0, 4.0]])), [1.5])   # (m, H) offsets
 
 
 def test_diversity_restorer_doubles_while_collapsed_and_halves_back():
@@ -101,7 +101,7 @@ def test_diversity_restorer_doubles_while_collapsed_and_halves_back():
     trap, apart = np.zeros((4, 3, 2)), np.zeros((4, 3, 2))
     trap[::2, :, 0] = 0.03                              # x differs, y coincides: collapsed in y
     apart[::2, :, :] = 0.1                              # both features differ
-    assert weights.behaviour_spread(trap) > 1e-3        # whole traces do not coincide
+    assert remedies.behaviour_spread(trap) > 1e-3        # whole traces do not coincide
     assert r.sigma(0) == 0.05
     for want in (0.1, 0.2, 0.4, 0.4):                   # doubles, capped at 2^k_max sigma
         r.observe(trap)
@@ -134,13 +134,13 @@ def _tiny_cfg(*extra):
     return escape.case_config(2, ["--generations", "4", "--horizon", "12", *extra])
 
 
-def test_evolve_constant_sigma_fn_is_bit_identical_and_a_varying_one_is_not():
+def test_evolve_constant_sigma_function_is_bit_identical_and_a_varying_one_is_not():
     env = experiment.env_factory("2", 12)
     theta = nes.init_theta(2, 2, np.random.default_rng(0))
     with pool.Evaluator(env, workers=1) as ev:
         base = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, 0.05, 4, (1, 2, 3))
-        same = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, 0.05, 4, (1, 2, 3), sigma_fn=lambda g: 0.05)
-        other = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, 0.05, 4, (1, 2, 3), sigma_fn=lambda g: 0.2)
+        same = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, lambda g: 0.05, 4, (1, 2, 3))
+        other = nes.evolve(ev, theta, np.zeros(2), 3, 5e-3, lambda g: 0.2, 4, (1, 2, 3))
     assert np.array_equal(base[0], same[0]) and base[1] == same[1]
     assert not np.array_equal(base[0], other[0])
 

@@ -1,4 +1,5 @@
 """nes.py: the policy, eqs. (8) and (13), the rank utility, seeds and the worker pool."""
+import functools
 import multiprocessing
 
 import numpy as np
@@ -154,21 +155,23 @@ def test_busy_seconds_one_entry_per_evaluation_within_its_wall_time():
             assert len(ev.busy_seconds) == 1 and 0 < ev.busy_seconds[0] <= wall
 
 
-def test_monitor_sees_the_gradient_that_moves_theta():
+def test_hook_sees_the_gradient_that_moves_theta():
     seen = []
     w = np.array([2.0, 0, 0, 0, 1, 1, 3, 1])
     with pool.Evaluator(envs_nav.GoalNav, 1) as ev:
         theta0 = nes.init_theta(2, 2, np.random.default_rng(0))
         theta, _, _ = nes.evolve(ev, theta0, np.array([0.3, 0.3]), 2, 1e-2, 0.05, 8, (1, 0, 0),
                                  weight_fn=lambda g, f, b: w,
-                                 monitor=lambda g, info: seen.append(info))
+                                 hook=lambda g, info: seen.append(info))
     assert len(seen) == 2
     np.testing.assert_array_equal(seen[0]["theta"], theta0)
     np.testing.assert_allclose(seen[1]["theta"], theta0 + 1e-2 * seen[0]["grad"])
     np.testing.assert_allclose(theta, seen[1]["theta"] + 1e-2 * seen[1]["grad"])
     info = seen[0]
     np.testing.assert_array_equal(info["w"], w)
-    assert not np.allclose(info["grad"], info["grad_plain"])      # the weights changed it
+    plain = nes.weighted_gradient(info["eps"], info["u"], np.ones(8), info["sigma"])
+    assert not np.allclose(info["grad"], plain)                    # the weights changed it
+    np.testing.assert_array_equal(info["eps"], nes.generation_eps(nes.generation_keys((1, 0, 0), 0, 8), theta0.size))
     np.testing.assert_array_equal(info["u"], nes.rank_utility(info["f"]))
     assert info["b"].shape == (8, 100, 2)
 
@@ -215,9 +218,9 @@ def test_algorithm_2_chains_theta_star_and_its_behaviour_through_the_changes():
 
     with pool.Evaluator(lambda: envs_nav.make(1, 10), 1) as ev:
         theta1, b1, _ = nes.pretrain(ev, tasks[0], _HP, 7)
-        out = list(nes.iwies(ev, tasks, "n", _HP, 7, monitor=lambda g, info: seen.append(info),
+        out = list(nes.iwies(ev, tasks, "n", _HP, 7, hook=lambda k: (lambda g, info: seen.append(info)) if k else None,
                              make_weight_fn=make_weight_fn))
-        fs = list(nes.iwies(ev, tasks, "fs", _HP, 7, start=(theta1, b1), monitor=lambda g, i: seen.append(i)))
+        fs = list(nes.iwies(ev, tasks, "fs", _HP, 7, start=(theta1, b1), hook=lambda k: lambda g, i: seen.append(i)))
     assert [k for k, *_ in out] == [1, 2]
     np.testing.assert_array_equal(seen[0]["theta"], theta1)            # change 1 from theta*_1
     np.testing.assert_array_equal(behaviours[0], b1)                    # weighted by b(pi_theta*_1)
@@ -226,3 +229,30 @@ def test_algorithm_2_chains_theta_star_and_its_behaviour_through_the_changes():
     assert not np.array_equal(seen[4]["theta"], theta1)                 # FS: from scratch
     assert not np.array_equal(seen[6]["theta"], seen[4]["theta"])       # a new one per change
     assert len(out[0][2]) == _HP.generations
+
+
+def test_novelty_reference_new_is_theta_stars_behaviour_in_the_new_environment():
+    """--novelty-ref new (-N and -Mix): eq. (14)'s reference is theta*'s own episode in M_2
+    from generation 0's start; 'old' (the paper's) is b(pi_theta*_1); other metrics ignore it."""
+    tasks = [np.array([0.5, 0.5]), np.array([0.0, -0.1])]     # Case II: the square moves onto the start
+    refs = {}
+
+    def make_weight_fn(metric, b_star, hp):
+        refs[(metric, getattr(hp, "novelty_ref", "old"))] = b_star
+        return None
+
+    class HP(_HP):
+        novelty_ref = "new"
+    with pool.Evaluator(functools.partial(envs_nav.make, 2, 20), 1) as ev:
+        theta1, b1, _ = nes.pretrain(ev, tasks[0], _HP, 7)
+        for hp, metric in ((HP, "n"), (HP, "qu"), (_HP, "n")):
+            list(nes.iwies(ev, tasks, metric, hp, 7, start=(theta1, b1), make_weight_fn=make_weight_fn))
+        env = envs_nav.make(2, 20)
+        env.set_task(tasks[1])
+        _, b_new = nes.rollout(env, theta1, seed=nes.reset_seed((7, 1, 1), 0))
+    np.testing.assert_array_equal(refs[("n", "new")], b_new)
+    assert not np.allclose(b_new, b1)                  # the square stops theta* in M_2, ...
+    np.testing.assert_array_equal(refs[("qu", "new")], b1)   # ... qu has no novelty to refer
+    np.testing.assert_array_equal(refs[("n", "old")], b1)         # hp without novelty_ref: the paper's
+    with pytest.raises(ValueError, match="novelty reference"):
+        nes.novelty_reference(None, theta1, b1, tasks[1], (7, 1, 1), "newest")

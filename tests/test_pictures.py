@@ -63,8 +63,10 @@ def test_inverse_temperatures_follow_the_schedule():
 
 def test_telemetry_row_from_a_hand_made_generation():
     grad = np.array([1.0, 0.0, 0.0])
-    info = dict(r_theta=-3.0, w=np.array([4.0, 0.0, 0.0, 0.0]), grad=grad,
-                grad_plain=np.array([1.0, 1.0, 0.0]))
+    eps = np.zeros((4, 3))
+    eps[0] = [1.0, 1.0, 0.0]                   # eq. (8): u @ eps / (m sigma) = (1, 1, 0)
+    info = dict(r_theta=-3.0, w=np.array([4.0, 0.0, 0.0, 0.0]), grad=grad, eps=eps,
+                u=np.array([1.0, 0.0, 0.0, 0.0]), sigma=0.25)
     row = pictures.telemetry(7, info, {"inv_rho_q": 0.5})
     assert row == dict(g=7, r_theta=-3.0, ess=pytest.approx(1.0), max_w=4.0,
                        cos=pytest.approx(2 ** -0.5), inv_rho_q=0.5)

@@ -9,6 +9,8 @@ import time
 
 import pytest
 
+from machinery import experiment
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -201,3 +203,21 @@ def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path):
         outs[pool] = sorted((os.path.basename(f), json.load(open(f))["returns"])
                             for f in glob.glob(os.path.join(out, "quick", "case1", "*.json")))
     assert len(outs["ray"]) == 2 and outs["ray"] == outs["mp"]
+
+
+def test_novelty_ref_new_runs_is_recorded_and_old_files_stay_valid(tmp_path):
+    """--novelty-ref new: one flag away, in the results' settings; a file written before the
+    flag existed (no novelty_ref in its settings) counts as 'old', the paper's."""
+    out = str(tmp_path)
+    args = ["--case", "2", "--metric", "n", "--compare", "none", "--pretrain-generations", "5",
+            "--generations", "4", "--pop", "4", "--horizon", "30", "--workers", "1", "--quiet", "--out", out]
+    p = cli(*args, "--novelty-ref", "new")
+    assert p.returncode == 0, p.stderr
+    new = load(out, 2, "n")
+    assert new["settings"]["novelty_ref"] == "new"
+    p = cli(*args, "--resume")                           # the default, old: a different file
+    assert "novelty_ref: new -> old" in p.stderr and p.returncode == 2
+    r = dict(new, settings={k: v for k, v in new["settings"].items() if k != "novelty_ref"})
+    assert experiment.saved_settings(r)["novelty_ref"] == "old"
+    p = cli("--case", "2", "--metric", "qu", "--novelty-ref", "new")
+    assert p.returncode == 2 and "--novelty-ref applies only to -N and -Mix" in p.stderr

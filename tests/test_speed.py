@@ -57,7 +57,7 @@ def _evolve(make_env, workers, policy=nes.mlp_policy, init=None, **kw):
     seen = []
     with pool.Evaluator(make_env, workers, policy=policy, **kw) as ev:
         theta, returns, b = nes.evolve(ev, theta, tasks, 3, 1e-2, 0.05, 8, (0, 1, 0),
-                                       monitor=lambda g, info: seen.append((info["f"], info["b"])))
+                                       hook=lambda g, info: seen.append((info["f"], info["b"])))
         n_envs = len(ev.envs)
     return theta, returns, b, seen, n_envs
 
