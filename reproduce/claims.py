@@ -1,86 +1,203 @@
-"""The paper's qualitative claims, each checked on our results files and stated as HELD,
-NOT HELD or UNDECIDED (within noise), with the numbers that decide it.
+"""The paper's claims, each judged on our results files by one rule, and every cell held
+against the paper's number by one test.
 
-    python -m reproduce.claims 1=DIR 2=DIR 3=DIR 1-disc=DIR swimmer=DIR ... [table5=DIR]
+    python -m reproduce.claims [--changes A-B] [--seeds S] 1=DIR 2=DIR 3=DIR 1-disc=DIR swimmer=DIR ... [table5=DIR]
 
 TAG=DIR: a column's results directory, as tables.py takes them; table5: Table V's root
-(`python run.py --table 5`).
+(`python run.py --table 5`); --changes, --seeds: which environment changes and seeds
+(tables.py's).  This file is the only implementation of the rule docs/report.md states:
+
+- The unit is the environment change: a change's value is the mean over its seeds, and
+  every standard error is over changes.
+- A comparison "A beats B" is HELD when the paired difference A - B over the changes both
+  ran is more than two standard errors above 0, NOT HELD when it is more than two below,
+  else UNDECIDED.  A claim made of several comparisons is HELD when all are, NOT HELD
+  when any is, else UNDECIDED.
+- Escapes (Case II) are counted per change: a change's value is the fraction of its seeds
+  whose return ever passed the escape level; "A escapes more than B" is then a comparison
+  as above.
+- "Our value agrees with the paper's": the paper's number lies within our mean +- two
+  standard errors over changes; otherwise it DIFFERS, by how much.  Every cell, the same.
+- Table V is the exception, named as such: one timing per cell has no standard error, so
+  its claim is a stated threshold (10%).
 """
+import argparse
 import glob
 import os
 import sys
 
 import numpy as np
 
+from names import METHOD_NAMES, PAPER, ROBOTS, case_name
 from reproduce import tables
-from names import METHOD_NAMES, ROBOTS, case_name
-from reproduce.tables import BASE
+from reproduce.tables import BASE, PAPER_VIEW, VIEW_NAMES, Refused
+
+PROG = "python -m reproduce.claims"
+VERDICT = {True: "HELD", False: "NOT HELD", None: "UNDECIDED"}
 
 
-def claims(where, runtime=None):
-    """The paper's qualitative claims, each checked on our results and stated as held or
-    not, with the numbers that decide it.  where: {tag: directory} (see column_dirs);
-    runtime: Table V's root (runtime_table), if measured."""
-    dirs = tables.column_dirs(where, list(where) if isinstance(where, dict) else [])
-    res = {tag: tables.load(d) for tag, d in dirs.items()}
-    mean = {tag: {m: float(np.mean(tables.per_run(rs, m)[0])) for m in METHOD_NAMES if tables.per_run(rs, m)[0]}
-            for tag, rs in res.items()}
-    se = {tag: {m: tables.mean_se(tables.per_run(rs, m)[0])[1] for m in mean[tag]} for tag, rs in res.items()}
-    out = []
+def views_of(tag, results):
+    """Ours, and as the paper aggregated where that is another number (a cutoff shorter
+    than our runs, or a shift: Swimmer; Hopper's and HalfCheetah's 200 are all of ours)."""
+    if tag not in PAPER_VIEW:
+        return ("ours",)
+    cutoff, shift = PAPER_VIEW[tag]
+    longer = any(len(r["returns"]) > cutoff for r in results)
+    return ("ours", "paper") if longer or shift else ("ours",)
 
-    def say(held, text):
-        out.append(f"- {'UNDECIDED' if held is None else 'HELD' if held else 'NOT HELD'}: {text}")
-    for tag, ms in mean.items():
-        if "mix" in ms and len(ms) > 1:
-            rival = max((m for m in ms if m != "mix"), key=ms.get)
-            d, d_se, n = tables.paired_difference(res[tag], "mix", rival)
-            verdict = None if not abs(d) > 2 * d_se else d > 0         # nan se: undecided
-            say(verdict, f"{case_name(tag)}: IW-IES-Mix has the best average return (Mix "
-                f"{ms['mix']:.2f}, the best other {METHOD_NAMES[rival]} {ms[rival]:.2f}; paired "
-                f"difference {d:+.2f} +- {d_se:.2f} over {n} changes; HELD or NOT HELD only beyond two standard errors)")
-    if "2" in res:
-        rates = {m: tables.escapes(res["2"], m) for m in ("n", "mix", "ca", "qu", "fs") if m in mean["2"]}
-        ci = {m: tables.wilson_interval(*rates[m]) for m in rates}
-        novel = [ci[m][0] for m in ("n", "mix") if m in rates]
-        plain = [ci[m][1] for m in ("ca", "qu", "fs") if m in rates]
+
+def decide(d, se):
+    """The rule: True beyond +2 se, False beyond -2 se, None (undecided) in between or
+    without a standard error (one change)."""
+    if not np.isfinite(se):
+        return None
+    return True if d > 2 * se else False if d < -2 * se else None
+
+
+def combine(verdicts):
+    """All HELD: HELD; any NOT HELD: NOT HELD; else UNDECIDED."""
+    verdicts = list(verdicts)
+    return False if False in verdicts else True if verdicts and all(verdicts) else None
+
+
+def compare(results, a, b, key):
+    """(verdict, text) of "a beats b": the paired difference over changes, decided."""
+    d, se, n = tables.paired_difference(results, a, b, key)
+    return decide(d, se), f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f} ({n} changes)"
+
+
+def escape_fraction(results, level=None):
+    """A results-file key: 1 if its return ever passed Case II's escape level, else 0."""
+    def key(r):
+        return float(tables.first_above(r["returns"], tables.escape_level(r) if level is None else level) is not None)
+    return key
+
+
+def escape_counts(results, method, key):
+    """(changes with an escape in some seed, changes, seeds that escaped, seeds)."""
+    changes, fractions = tables.by_change(results, method, key)
+    files = [r for r in results if r["metric"] == method]
+    return sum(f > 0 for f in fractions), len(changes), int(sum(key(r) for r in files)), len(files)
+
+
+class Claims:
+    """Collects the verdict lines."""
+
+    def __init__(self):
+        self.lines = []
+
+    def say(self, verdict, text):
+        self.lines.append(f"- {VERDICT[verdict]}: {text}")
+
+
+def judge(where, runtime=None, changes=None, seeds=None):
+    """Every claim the results under `where` ({tag: directory}) can speak to, one line each,
+    then the agreement of every cell with the paper's.  runtime: Table V's root."""
+    res = {tag: tables.load(d, changes=changes, seeds=seeds) for tag, d in where.items()}
+    out = Claims()
+    for tag, rs in res.items():                          # IW-IES-Mix best in every domain
+        for view in views_of(tag, rs):
+            key = lambda r, v=view: tables.value(r, v)   # noqa: E731
+            means = {m: np.mean(x) for m in METHOD_NAMES if (x := tables.per_run(rs, m, key)[0])}
+            if "mix" not in means or len(means) < 2:
+                continue
+            rival = max((m for m in means if m != "mix"), key=means.get)
+            verdict, text = compare(rs, "mix", rival, key)
+            out.say(verdict, f"{case_name(tag)}{VIEW_NAMES[view]}: IW-IES-Mix has the best average return "
+                    f"(the best other is {METHOD_NAMES[rival]}; {text})")
+    if "2" in res:                                       # Case II: the novelty variants escape
+        rs, key = res["2"], escape_fraction(res["2"])
+        have = [m for m in ("n", "mix", "ca", "qu", "fs") if any(r["metric"] == m for r in rs)]
+        novel, plain = [m for m in have if m in ("n", "mix")], [m for m in have if m in ("ca", "qu", "fs")]
         if novel and plain:
-            say(min(novel) > max(plain),
-                "Case 2: the novelty variants escape the square, CA / -Qu / FS do not (runs whose "
-                f"return passed {tables.ESCAPED:g}, Wilson 95% interval; held if every novelty variant's "
-                "interval lies above every other's: " + ", ".join(
-                    f"{METHOD_NAMES[m]} {a}/{n} [{ci[m][0]:.2f}, {ci[m][1]:.2f}]"
-                    for m, (a, n) in rates.items()) + ")")
-    for tag, ms in mean.items():
-        if tag in ("1", *ROBOTS) and all(m in ms for m in ("fs", "ca", "qu", "mix")):
-            close = abs(ms["qu"] - ms["mix"]) <= 2 * max(se[tag]["qu"], se[tag]["mix"])
-            d = {pair: tables.paired_difference(res[tag], *pair) for pair in (("qu", "ca"), ("mix", "ca"), ("ca", "fs"))}
-            beyond = [x > 2 * x_se for x, x_se, _ in d.values()]
-            against = [-x > 2 * x_se for x, x_se, _ in d.values()]
-            verdict = False if (not close or any(against)) else True if all(beyond) else None
-            say(verdict, f"{case_name(tag)}: -Qu close to -Mix (within two of their standard errors: Qu "
-                f"{ms['qu']:.2f} +- {se[tag]['qu']:.2f}, Mix {ms['mix']:.2f} +- {se[tag]['mix']:.2f}) and "
-                "both beat CA, which beats FS (paired differences, each decided beyond two standard errors: "
-                + ", ".join(f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {x:+.2f} +- {x_se:.2f}"
-                            for (a, b), (x, x_se, _) in d.items()) + ")")
+            parts = [compare(rs, a, b, key) for a in novel for b in plain]
+            counts = ", ".join("{} {}/{} changes ({}/{} seeds)".format(METHOD_NAMES[m], *escape_counts(rs, m, key))
+                               for m in have)
+            out.say(combine(v for v, _ in parts), "Case 2: the novelty variants escape the square more often "
+                    "than CA, -Qu and FS (per change, the fraction of its seeds whose return passed the escape "
+                    f"level; {'; '.join(t for _, t in parts)}). Escaped: {counts}")
+    for tag, rs in res.items():                          # Case I and the robots: Qu, Mix > CA > FS
+        if tag not in ("1", *ROBOTS):
+            continue
+        for view in views_of(tag, rs):
+            key = lambda r, v=view: tables.value(r, v)   # noqa: E731
+            if not all(any(r["metric"] == m for r in rs) for m in ("fs", "ca", "qu", "mix")):
+                continue
+            parts = [compare(rs, a, b, key) for a, b in (("qu", "ca"), ("mix", "ca"), ("ca", "fs"))]
+            out.say(combine(v for v, _ in parts), f"{case_name(tag)}{VIEW_NAMES[view]}: -Qu and -Mix beat CA, "
+                    f"which beats FS ({'; '.join(t for _, t in parts)})")
+            verdict, text = compare(rs, "mix", "qu", key)
+            out.say(verdict, f"{case_name(tag)}{VIEW_NAMES[view]}: -Mix beats -Qu, by the paper's small margin "
+                    f"(paper {PAPER[tag]['mix'] - PAPER[tag]['qu']:+.2f}; ours {text})")
+    if "1" in res and "1-disc" in res:                   # Table III: the lead grows with discrepancy
+        leads = {}
+        for tag in ("1", "1-disc"):
+            means = {m: np.mean(x) for m in BASE if (x := tables.per_run(res[tag], m)[0])}
+            if means and any(r["metric"] == "mix" for r in res[tag]):
+                best = max(means, key=means.get)
+                leads[tag] = (best, *tables.paired_difference(res[tag], "mix", best))
+        if len(leads) == 2:
+            (b0, d0, s0, n0), (b1, d1, s1, n1) = leads["1"], leads["1-disc"]
+            growth, se = d1 - d0, float(np.hypot(s0, s1))     # two sets of changes: independent
+            out.say(decide(growth, se), "Table III: IW-IES-Mix's lead over the best baseline grows with "
+                    f"discrepancy (without: over {METHOD_NAMES[b0]} {d0:+.2f} +- {s0:.2f}, {n0} changes; with: over "
+                    f"{METHOD_NAMES[b1]} {d1:+.2f} +- {s1:.2f}, {n1} changes; growth {growth:+.2f} +- {se:.2f})")
     if runtime:
         secs = {}
         for d in sorted(glob.glob(os.path.join(runtime, "workers*"))):
             for r in tables.load(d):
                 secs.setdefault(int(os.path.basename(d)[7:]), {})[r["metric"]] = r["seconds"]
-        worst = max(abs(s[m] / s["ca"] - 1) for s in secs.values() for m in s if "ca" in s)
-        say(worst <= 0.1, f"Table V: weighting costs no measurable runtime (largest difference "
-            f"from CA at the same worker count: {100 * worst:.0f}%; held if <= 10%)")
-    if "1" in mean and "1-disc" in mean:
-        gaps = [mean[t]["mix"] - max(v for m, v in mean[t].items() if m in BASE)
-                for t in ("1", "1-disc") if "mix" in mean[t] and any(m in BASE for m in mean[t])]
-        if len(gaps) == 2:
-            say(gaps[1] > gaps[0], "Table III: IW-IES's lead over the best baseline grows with "
-                f"discrepancy ({gaps[0]:+.2f} without, {gaps[1]:+.2f} with)")
-    return "\n".join(out)
+        gaps = [abs(s[m] / s["ca"] - 1) for s in secs.values() for m in s if "ca" in s]
+        if gaps:
+            out.say(max(gaps) <= 0.1, "Table V (a stated threshold, not the rule: one timing per cell): "
+                    f"weighting costs no measurable runtime (largest difference from CA at the same worker "
+                    f"count {100 * max(gaps):.1f}%; held if <= 10%)")
+    return "\n".join(out.lines + [""] + agreement(res))
+
+
+def agreement(res):
+    """Per column and view: which cells agree with the paper's number (it lies within our
+    mean +- 2 standard errors over changes) and which differ, by how much."""
+    lines = ["Cells against the paper (agrees: the paper's number lies within our mean +- two "
+             "standard errors over changes):"]
+    for tag, rs in res.items():
+        for view in views_of(tag, rs):
+            key = lambda r, v=view: tables.value(r, v)   # noqa: E731
+            agree, differ = [], []
+            for m in METHOD_NAMES:
+                xs = tables.per_run(rs, m, key)[0]
+                if m not in PAPER.get(tag, {}) or not xs:
+                    continue
+                mean, se = tables.mean_se(xs)
+                gap = mean - PAPER[tag][m]
+                if np.isfinite(se) and abs(gap) <= 2 * se:
+                    agree.append(METHOD_NAMES[m])
+                else:
+                    differ.append(f"{METHOD_NAMES[m]} {gap:+.2f} +- {se:.2f}")
+            if agree or differ:
+                lines.append(f"- {case_name(tag)}{VIEW_NAMES[view]}: {len(agree)} of {len(agree) + len(differ)} "
+                             f"agree ({', '.join(agree) or 'none'}); differ (ours - paper): {', '.join(differ) or 'none'}")
+    return lines
+
+
+def main(argv=None):
+    p = tables.parser(PROG)
+    p.description = __doc__
+    a = p.parse_args(argv)
+    if a.runs or a.paired or a.table or a.figure or a.above is not None or a.final:
+        p.error("takes only --changes, --seeds and TAG=DIR arguments")
+    allowed = sorted({t for cols, _ in tables.TABLES.values() for t in cols}) + ["table5"]
+    where = tables.tagged(p, a.args, allowed)
+    runtime = where.pop("table5", None)
+    if not where:
+        p.error("give at least one results TAG=DIR besides table5")
+    try:
+        print(judge(where, runtime, a.changes, a.seeds))
+    except Refused as exc:
+        print(f"{PROG}: refused: {exc}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":
-    if not sys.argv[1:]:
-        sys.exit(__doc__)
-    pairs = dict(a.split("=", 1) for a in sys.argv[1:])
-    print(claims({t: d for t, d in pairs.items() if t != "table5"}, pairs.get("table5")))
+    sys.exit(main())

@@ -13,9 +13,9 @@ import numpy as np
 from reproduce import tables
 
 d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results", "protocol", "case3")
-rs = tables.load(d)
+rs = tables.load(d, changes=range(10))          # the development set: changes 0-9
 if sys.argv[2:]:
-    rs = [r for r in rs if r["metric"] != "n"] + [r for r in tables.load(sys.argv[2]) if r["metric"] == "n"]
+    rs = [r for r in rs if r["metric"] != "n"] + [r for r in tables.load(sys.argv[2], changes=range(10)) if r["metric"] == "n"]
 curve = {m: np.mean([r["returns"] for r in rs if r["metric"] == m], axis=0) for m in ("n", "ca", "mix", "so-cma")}
 low = int(np.argmin(curve["n"]))
 apart = np.flatnonzero(curve["n"] < curve["ca"] - 5)

@@ -1,35 +1,53 @@
-"""Tables and figures from results files: mean +- standard error, 95% bootstrap bands.
+"""Tables and figures from results files: mean +- standard error over environment
+changes, 95% bootstrap bands.
 
     python -m reproduce.tables results/navigation/case1/defaults results/navigation/case2/defaults
-    python -m reproduce.tables --runs results/navigation/case2/defaults     # one line per run
+    python -m reproduce.tables --runs results/navigation/case2/defaults     # one line per results file
     python -m reproduce.tables --runs --above -10 results/navigation/case1/defaults
     python -m reproduce.tables --paired [--final] results/protocol/case3 mix:so-cma n:ca   # paired over the changes
-    python -m reproduce.tables --paired results/protocol/case3 n@results/navigation/case3/window83/protocol/case3:ca  # METHOD@DIR
-    python -m reproduce.tables --table 4 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
-    python -m reproduce.tables --figure 5 fig5.png 1=results/navigation/case1/defaults 2=results/navigation/case2/defaults
+    python -m reproduce.tables --paired results/protocol/case3 n@results/navigation/case3/window83/protocol/case3:ca
+    python -m reproduce.tables --table 4 --changes 0-9 1=results/protocol/case1 2=results/protocol/case2
+    python -m reproduce.tables --figure 5 fig5.png --changes 0-9 1=results/protocol/case1 2=results/protocol/case2
 
-Reads every `case*_*_change*_seed*.json` that run.py (experiment.py) wrote under the given directories and
-prints a Markdown table like the paper's Table IV: one row per method, one column per
-(case, directory), each cell the mean over the files (one file = one environment change
-and seed) +- the standard error of that mean, and how many files it averages.  `--runs` prints one line per results file instead: its
-first (the jump-start), average and final return, the first generation whose return is
-above a level (`--above R`, default ESCAPED: an agent stuck below Case II's square, at
-least 0.7 from the goal, cannot get above it), and how spread out the population was
-over the first 50 generations (median novelty range and largest weight); then one line
-per method: mean first and final return, and how many runs got above the level.
+A result set is every `case*_*_change*_seed*.json` that run.py (machinery/experiment.py)
+wrote under the given directories, each read through store.read_result (a file that does
+not match the format is named and skipped), each real file once (a symlink is followed
+once, a loop never), each (case, method, change, seed) once: a second file of the same
+run with other numbers is an error, as are files of one method and case made with
+different settings (seeds aside).  Such a set is refused (exit 2) with the files and
+settings named, never averaged.  --changes A-B keeps environment changes (--env-seed) A
+to B, --seeds S the protocol's first S seeds of each (run r's seed s is r + 1000 s).
+
+A cell is the mean over environment changes (a change's value: the mean over its seeds)
++- the standard error over changes, "(R x S)" = changes x seeds.  The robots' cells come
+in two views: ours (the mean over every adaptation generation) and "as the paper
+aggregated" (PAPER_VIEW: the first 100 generations minus 50 for Swimmer, the first 200
+for Hopper and HalfCheetah, as the authors' aggregation script did; docs/paper-notes.md).
+`--runs` prints one line per results file instead: its first (the jump-start), average
+and final return, the first generation whose return is above a level (`--above R`,
+default Case II's escape level), and how spread out the population was over the first
+50 generations (median novelty range and largest weight); then one line per method.
 
 `paper_table`, `paper_figure` and `runtime_table` lay the results of run.py's protocol
 (`--table N`, `--figure N`) out as the paper's Tables II-VII and Figs. 3, 4, 5, 7, 9, 10;
-claims.py checks the paper's claims on them.
+claims.py judges the paper's claims on them.
 """
-import glob
+import argparse
+import fnmatch
+import itertools
 import os
 import sys
 
 import numpy as np
 
 from machinery import store
+from machinery.experiment import saved_settings
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
+
+
+class Refused(Exception):
+    """A result set that cannot be reported as one (mixed settings, two versions of a run,
+    nothing to read): the message names the files and what differs."""
 
 
 def mean_se(xs):
@@ -52,15 +70,96 @@ def wilson_interval(k, n, z=1.96):
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+PATTERN = "case*_change*_seed*.json"
+SEEDS = ("seed", "env_seed", "universal_seed")      # differ from file to file of one set
+
+
 def files(directory):
-    return sorted(glob.glob(os.path.join(directory, "**", "case*_change*_seed*.json"), recursive=True))
+    """Every results file under `directory`, sorted, each real file once: symlinked
+    folders are followed once (a loop, or a link back up, is not walked again)."""
+    if not os.path.isdir(directory):
+        raise Refused(f"{directory}: no such directory")
+    seen_dirs, seen, out = set(), set(), []
+    for root, dirs, names in os.walk(directory, followlinks=True):
+        real = os.path.realpath(root)
+        if real in seen_dirs:
+            dirs[:] = []
+            continue
+        seen_dirs.add(real)
+        dirs.sort()
+        for name in sorted(fnmatch.filter(names, PATTERN)):
+            path = os.path.join(root, name)
+            if os.path.realpath(path) not in seen:
+                seen.add(os.path.realpath(path))
+                out.append(path)
+    return out
 
 
-def load(directory, keep=None):
-    """The readable results files under `directory` (an unreadable one is named in a
-    warning and skipped), those for which keep(r) holds if `keep` is given."""
-    out = [r for r in (store.read_result(p, repair=False) for p in files(directory)) if r]
-    return [r for r in out if keep is None or keep(r)]
+def run_of(r):
+    """The environment change a results file belongs to: its --env-seed (default --seed)."""
+    for where in (r.get("settings") or {}, r.get("config") or {}):
+        if where.get("env_seed") is not None:
+            return where["env_seed"]
+    return r["seed"]
+
+
+def seed_index(r):
+    """The protocol's seed number s of a results file (run r's seed s is r + 1000 s), or
+    None for a seed that is not of that form."""
+    s, run = divmod(r["seed"] - run_of(r), 1000)
+    return s if run == 0 and s >= 0 else None
+
+
+def identity(r):
+    """What a results file is a result of: (case tag, method, change, seed, run)."""
+    return case_key(r), r["metric"], r.get("change", 1), r["seed"], run_of(r)
+
+
+def check_set(results, paths):
+    """Refuse (Refused) a set that mixes: per case tag and method, every file's settings
+    but its seeds must be the same; no two files may be the same run with other numbers.
+    Returns the set with each run once."""
+    first, runs, out = {}, {}, []
+    for r, path in zip(results, paths):
+        key = identity(r)
+        if key in runs:
+            other, other_path = runs[key]
+            if other["returns"] != r["returns"]:
+                raise Refused(f"{other_path} and {path} are the same run ({METHOD_NAMES[key[1]]}, "
+                              f"{case_name(key[0])}, change {key[2]}, seed {key[3]}) with other returns")
+            continue                    # a copy: counted once
+        runs[key] = r, path
+        mine = {k: v for k, v in saved_settings(r).items() if k not in SEEDS}
+        group = key[:2]
+        if group not in first:
+            first[group] = mine, path
+        elif mine != first[group][0]:
+            theirs, their_path = first[group]
+            diff = [f"{k}: {theirs.get(k)} vs {mine.get(k)}" for k in sorted(set(theirs) | set(mine))
+                    if theirs.get(k) != mine.get(k)]
+            raise Refused(f"{METHOD_NAMES[key[1]]} on {case_name(key[0])}: {their_path} and {path} were made "
+                          f"with different settings ({'; '.join(diff)}); give each set its own directory")
+        out.append(r)
+    return out
+
+
+def load_with_paths(directory, keep=None, changes=None, seeds=None):
+    """[(results file, path)] of the set under `directory`: the files store.read_result
+    accepts (a bad one is named in a warning and skipped), checked as one set (check_set),
+    those for which keep(r) holds, of the environment changes in `changes` (a range or set
+    of env seeds) and the first `seeds` protocol seeds (see seed_index).  Raises Refused."""
+    pairs = [(r, p) for r, p in ((store.read_result(p, repair=False), p) for p in files(directory)) if r]
+    pairs = [(r, p) for r, p in pairs if (keep is None or keep(r))
+             and (changes is None or run_of(r) in changes)
+             and (seeds is None or (seed_index(r) is not None and seed_index(r) < seeds))]
+    kept = check_set([r for r, _ in pairs], [p for _, p in pairs])
+    ids = {id(r) for r in kept}
+    return [(r, p) for r, p in pairs if id(r) in ids]
+
+
+def load(directory, keep=None, changes=None, seeds=None):
+    """The results files of the set under `directory` (see load_with_paths)."""
+    return [r for r, _ in load_with_paths(directory, keep, changes, seeds)]
 
 
 def diverged(xs):
@@ -81,10 +180,7 @@ def runs(directories, level=ESCAPED):
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     summary = {}
     for d in directories:
-        for path in files(d):
-            r = store.read_result(path, repair=False)
-            if r is None:
-                continue
+        for r, path in load_with_paths(d):
             rets, p = r["returns"], r.get("population")     # older files have no population
             g = first_above(rets, level)
             spread = (f"{np.median(np.subtract(p['novelty_max'][:50], p['novelty_min'][:50])):.3f} | "
@@ -108,45 +204,50 @@ def case_key(r):
     return r["case"] + ("-disc" if r.get("discrepancy") else "")
 
 
-def collect(directory, keep=None):
-    """{(case, metric): [average_return, ...]} of the results files under `directory`."""
-    cells = {}
-    for r in load(directory, keep):
-        cells.setdefault((case_key(r), r["metric"]), []).append(r["average_return"])
-    return cells
+def escape_level(r):
+    """Case II's escape level for the episode length of results file r (ESCAPED at the
+    paper's horizon of 100)."""
+    return ESCAPED * saved_settings(r).get("horizon", 100) / 100
 
 
-def escapes(results, method, level=ESCAPED):
-    """(runs whose return ever passed `level`, runs) of a method: Case II's escape count."""
-    xs = [first_above(r["returns"], level) is not None for r in results if r["metric"] == method]
+def escapes(results, method, level=None):
+    """(runs whose return ever passed the escape level (default: each file's
+    escape_level), runs) of a method: Case II's escape count per file."""
+    xs = [first_above(r["returns"], escape_level(r) if level is None else level) is not None
+          for r in results if r["metric"] == method]
     return sum(xs), len(xs)
 
 
 def escape_note(results, case, metric):
-    """', k/n escaped' for a Case II cell (runs whose return passed ESCAPED), else ''."""
+    """', k/n escaped' for a Case II cell (files whose return passed the escape level), else ''."""
     if case != "2":
         return ""
     k, n = escapes(results, metric)
     return f", {k}/{n} escaped"
 
 
-def markdown(directories, keep=None):
-    columns = [(d, collect(d, keep)) for d in directories]
-    loaded = {d: load(d, keep) for d, cells in columns if any(c == "2" for c, _ in cells)}
+def markdown(directories, keep=None, changes=None, seeds=None):
+    """One row per method, two columns (ours, the paper's) per case found in each
+    directory: mean +- standard error over environment changes, "(R x S)"."""
+    columns = [(d, load(d, keep, changes, seeds)) for d in directories]
+    if not any(rs for _, rs in columns):
+        raise Refused(f"no results files in {', '.join(directories)}")
     head, rule, rows = ["method"], ["---"], []
-    for d, cells in columns:
-        for case in sorted({c for c, _ in cells}):
+    for d, rs in columns:
+        for case in sorted({case_key(r) for r in rs}):
             head += [f"{case_name(case)} ({os.path.basename(os.path.normpath(d))})", "paper"]
             rule += ["---:", "---:"]
     for metric, name in METHOD_NAMES.items():
         row = [name]
-        for d, cells in columns:
-            for case in sorted({c for c, _ in cells}):
-                xs, bad = diverged(cells.get((case, metric), []))
-                text = (f"{mean_se(xs)[0]:.2f} +- {mean_se(xs)[1]:.2f} (n={len(xs)}"
-                        f"{escape_note(loaded.get(d), case, metric)})" if xs else "")
-                row.append(text + (f", {bad} diverged" if bad else ""))
-                row.append(f"{PAPER.get(case, {}).get(metric, float('nan')):.2f}")
+        for d, rs in columns:
+            for case in sorted({case_key(r) for r in rs}):
+                mine = [r for r in rs if case_key(r) == case]
+                xs = per_run(mine, metric)[0]
+                bad = count_diverged(mine, metric)
+                text = _cell(xs, seeds_per_change(mine, metric), False, bad) if xs or bad else ""
+                if xs and case == "2":
+                    text = text.replace(")", escape_note(mine, case, metric) + ")", 1)
+                row += [text, f"{PAPER.get(case, {}).get(metric, float('nan')):.2f}" if text else ""]
         if any(row[1:]):
             rows.append(row)
     return "\n".join("| " + " | ".join(r) + " |" for r in [head, rule, *rows])
@@ -177,33 +278,83 @@ def protocol_columns():
             out[t] += [m for m in methods if m not in out[t]]
     return list(out.items())
 
-def run_of(r):
-    """The environment change a results file belongs to: its --env-seed (default --seed)."""
-    c = r.get("config", {})
-    return c.get("env_seed") if c.get("env_seed") is not None else r["seed"]
+# The authors' aggregation (their first public commit, 54c9e3b, data_process.py, data_stats()):
+# each robot cell is the mean of the first `cutoff` generations, then shifted; their
+# navigation cells cut at the full length (200, 1000, 500) with no shift, as ours.
+PAPER_VIEW = {"swimmer": (100, -50.0), "hopper": (200, 0.0), "halfcheetah": (200, 0.0)}
+VIEWS = ("ours", "paper")
+
+
+def value(r, view="ours"):
+    """A results file's number in a view: 'ours', its average return over every adaptation
+    generation; 'paper', as the paper aggregated (PAPER_VIEW; = ours for navigation).
+    None for a diverged run."""
+    if view == "ours" or r["case"] not in PAPER_VIEW:
+        return r["average_return"]
+    cutoff, shift = PAPER_VIEW[r["case"]]
+    head = r["returns"][:cutoff]
+    return None if any(x is None for x in head) else float(np.mean(head)) + shift
+
+
+def kendall_tau(a, b):
+    """Kendall's tau-a of two equally long sequences of scores (ties count as neither):
+    the fraction of pairs in the same order minus the fraction in the opposite order."""
+    pairs = list(itertools.combinations(range(len(a)), 2))
+    s = sum(np.sign(a[i] - a[j]) * np.sign(b[i] - b[j]) for i, j in pairs)
+    return float(s / len(pairs))
+
+
+def tau_against_paper(results, tag, methods, view="ours", n_boot=2000, seed=0):
+    """Kendall's tau of our per-method means (over the changes every method ran) against
+    the paper's, with a 95% bootstrap interval over those changes (resampled together:
+    the methods are paired), and how many changes.  None when fewer than 2 methods."""
+    runs = {m: dict(zip(*by_change(results, m, lambda r: value(r, view)))) for m in methods}
+    ms = [m for m in methods if runs[m] and m in PAPER.get(tag, {})]
+    common = sorted(set.intersection(*(set(runs[m]) for m in ms))) if ms else []
+    if len(ms) < 2 or not common:
+        return None
+    x = np.array([[runs[m][c] for c in common] for m in ms])
+    ref = [PAPER[tag][m] for m in ms]
+    rng = np.random.default_rng(seed)
+    boot = [kendall_tau(x[:, rng.integers(x.shape[1], size=x.shape[1])].mean(1), ref) for _ in range(n_boot)]
+    return kendall_tau(x.mean(1), ref), *np.percentile(boot, [2.5, 97.5]), len(common)
+
+
+def by_change(results, method, key=lambda r: r["average_return"]):
+    """([change, ...], [mean of key over its seeds, ...]) of `method`, sorted by change,
+    over the files whose key is a number (a diverged run's is None: see count_diverged)."""
+    runs = {}
+    for r in results:
+        if r["metric"] == method and key(r) is not None:
+            runs.setdefault((run_of(r), r.get("change", 1)), []).append(key(r))
+    keys = sorted(runs)
+    return keys, [float(np.mean(runs[k])) for k in keys]
 
 
 def per_run(results, method, key=lambda r: r["average_return"]):
     """([mean of key over the seeds of one run, ...], files): one number per environment
     change, over the files whose key is a number (a diverged run's is None: see count_diverged)."""
-    runs = {}
+    _, xs = by_change(results, method, key)
+    return xs, sum(r["metric"] == method and key(r) is not None for r in results)
+
+
+def seeds_per_change(results, method):
+    """'S' when every change of `method` has S seeds, else 'S1-S2' (an unequal set)."""
+    counts = {}
     for r in results:
-        if r["metric"] == method and key(r) is not None:
-            runs.setdefault((run_of(r), r.get("change", 1)), []).append(key(r))
-    return [float(np.mean(v)) for _, v in sorted(runs.items())], sum(map(len, runs.values()))
+        if r["metric"] == method:
+            counts[run_of(r)] = counts.get(run_of(r), 0) + 1
+    lo, hi = (min(counts.values()), max(counts.values())) if counts else (0, 0)
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
 
 
-def paired_difference(results, a, b):
+def paired_difference(results, a, b, key=lambda r: r["average_return"]):
     """Mean and standard error of (a - b) over the environment changes both methods ran
     (each change's mean over its seeds; the same changes and seeds, so the noise they
     share cancels), and how many changes."""
-    def by_run(m):
-        runs = {}
-        for r in results:
-            if r["metric"] == m and r["average_return"] is not None:
-                runs.setdefault((run_of(r), r.get("change", 1)), []).append(r["average_return"])
-        return {k: np.mean(v) for k, v in runs.items()}
-    ra, rb = by_run(a), by_run(b)
+    ka, xa = by_change(results, a, key)
+    kb, xb = by_change(results, b, key)
+    ra, rb = dict(zip(ka, xa)), dict(zip(kb, xb))
     diffs = [ra[k] - rb[k] for k in sorted(set(ra) & set(rb))]
     return (*mean_se(diffs), len(diffs)) if diffs else (float("nan"), float("nan"), 0)
 
@@ -255,12 +406,13 @@ def adaptation_metrics(results, methods):
     return out
 
 
-def _cell(xs, n, bold, bad=0):
+def _cell(xs, seeds, bold, bad=0):
+    """'mean +- se (R x S)' over the changes xs, S the seeds per change (seeds_per_change)."""
     if not xs:
         return f"diverged ({bad})" if bad else "-"
     mean, se = mean_se(xs)
     text = f"{mean:.2f} +- {se:.2f}" if len(xs) > 1 else f"{mean:.2f}"
-    return (f"**{text}**" if bold else text) + f" ({len(xs)}x{n // len(xs)})" + (f", {bad} diverged" if bad else "")
+    return (f"**{text}**" if bold else text) + f" ({len(xs)}x{seeds})" + (f", {bad} diverged" if bad else "")
 
 
 def column_dirs(where, tags):
@@ -269,31 +421,52 @@ def column_dirs(where, tags):
     return where if isinstance(where, dict) else {t: os.path.join(where, f"case{t}") for t in tags}
 
 
-def paper_table(n, where, keep=None):
+def views_of(tag):
+    """The views a column is shown in: both for the robots, ours alone for navigation."""
+    return VIEWS if tag in PAPER_VIEW else ("ours",)
+
+
+VIEW_NAMES = {"ours": "", "paper": " as the paper aggregated"}
+
+
+def paper_table(n, where, keep=None, changes=None, seeds=None):
     """Table n in the paper's layout from the protocol's results under `where` (a root or
-    {tag: directory}, see column_dirs): per method
-    and column our mean +- standard error over environment changes (each the mean of its
-    seeds; "(R x S)" = changes x seeds), the best mean per column in bold, the paper's
-    number beside; then the adaptation metrics per column.  keep: {tag: keep(results
-    file)} (see load), e.g. the protocol's own jobs only."""
+    {tag: directory}, see column_dirs): per method and column our mean +- standard error
+    over environment changes (each the mean of its seeds; "(R x S)" = changes x seeds),
+    the best mean per column in bold, the paper's number beside; a robot's column twice,
+    ours and as the paper aggregated (PAPER_VIEW); then the adaptation metrics per
+    column.  keep: {tag: keep(results file)} (see load), e.g. the protocol's own jobs
+    only; changes, seeds: as load's."""
     columns, methods = TABLES[n]
     dirs = column_dirs(where, columns)
     keep = keep or {}
-    results = {tag: load(dirs[tag], keep.get(tag)) if tag in dirs else [] for tag in columns}
-    cells = {tag: {m: per_run(results[tag], m) for m in methods} for tag in columns}
-    head = ["method"] + [x for tag in columns for x in (case_name(tag), "paper")]
+    results = {tag: load(dirs[tag], keep.get(tag), changes, seeds) if os.path.isdir(dirs.get(tag, "")) else []
+               for tag in columns}                  # a column the protocol has not run yet: empty
+    head = ["method"] + [x for tag in columns for x in
+                         [case_name(tag) + VIEW_NAMES[v] for v in views_of(tag)] + ["paper"]]
     lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
+    cells = {(tag, v): {m: per_run(results[tag], m, lambda r, v=v: value(r, v))[0] for m in methods}
+             for tag in columns for v in views_of(tag)}
     for m in methods:
         row = [METHOD_NAMES[m]]
         for tag in columns:
-            xs, count = cells[tag][m]
-            means = {k: np.mean(v[0]) for k, v in cells[tag].items() if v[0]}
-            cell = _cell(xs, count, bool(xs) and means[m] == max(means.values()),
-                         count_diverged(results[tag], m))
-            if xs and tag == "2":
-                cell = cell.replace(")", escape_note(results[tag], tag, m) + ")", 1)
-            row += [cell, f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}"]
+            for v in views_of(tag):
+                xs = cells[(tag, v)][m]
+                means = {k: np.mean(x) for k, x in cells[(tag, v)].items() if x}
+                cell = _cell(xs, seeds_per_change(results[tag], m), bool(xs) and means[m] == max(means.values()),
+                             count_diverged(results[tag], m))
+                if xs and tag == "2":
+                    cell = cell.replace(")", escape_note(results[tag], tag, m) + ")", 1)
+                row.append(cell)
+            row.append(f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}")
         lines.append("| " + " | ".join(row) + " |")
+    for tag in columns:
+        for v in views_of(tag):
+            tau = tau_against_paper(results[tag], tag, methods, v)
+            if tau:
+                lines += ["", f"{case_name(tag)}{VIEW_NAMES[v]}: Kendall's tau of the order against the "
+                          f"paper's {tau[0]:+.2f} (95% bootstrap interval over the {tau[3]} changes "
+                          f"{tau[1]:+.2f} to {tau[2]:+.2f})"]
     for tag in columns:
         metrics = adaptation_metrics(results[tag], methods)
         if not metrics:
@@ -306,7 +479,7 @@ def paper_table(n, where, keep=None):
     return "\n".join(lines)
 
 
-def paper_figure(n, where, path, keep=None):
+def paper_figure(n, where, path, keep=None, changes=None, seeds=None):
     """Fig. n: per panel, each method's mean return per generation over the environment
     changes with its 95% bootstrap band, in the method's fixed colour.  Returns the
     number of panels drawn.  keep: as paper_table's."""
@@ -317,7 +490,7 @@ def paper_figure(n, where, path, keep=None):
     dirs = column_dirs(where, [tag for tag, _ in panels])
     fig, axes = plt.subplots(1, len(panels), figsize=(max(6.5, 5 * len(panels)), 3.8), squeeze=False)
     for ax, (tag, methods) in zip(axes[0], panels):
-        results = load(dirs[tag], (keep or {}).get(tag)) if tag in dirs else []
+        results = load(dirs[tag], (keep or {}).get(tag), changes, seeds) if os.path.isdir(dirs.get(tag, "")) else []
         for m in methods:
             c = curves_of(results, m)
             if not len(c):
@@ -359,35 +532,136 @@ def runtime_table(root, methods=("ca", "n", "qu", "mix")):
     return "\n".join(lines)
 
 
-def _pairs(args):
-    return dict(a.split("=", 1) for a in args)
+# ---------------------------------------------------------------- the command line
+PROG = "python -m reproduce.tables"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):                # one line and exit status 2, before any work
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def span(text):
+    """'A-B' or 'A' -> range(A, B + 1) of environment changes (--changes)."""
+    try:
+        lo, _, hi = text.partition("-")
+        lo, hi = int(lo), int(hi or lo)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not A-B (two non-negative integers)")
+    if not 0 <= lo <= hi:
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 <= A <= B")
+    return range(lo, hi + 1)
+
+
+def positive(text):
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive integer")
+    return v
+
+
+def parser(prog=PROG):
+    p = _Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--runs", action="store_true", help="one line per results file, then one per method")
+    mode.add_argument("--paired", action="store_true", help="DIR A:B ...: paired differences A - B over the changes "
+                      "(a side METHOD@OTHER_DIR takes that method's files from another directory)")
+    mode.add_argument("--table", type=int, choices=sorted(TABLES), help="TAG=DIR ...: the paper's Table N")
+    mode.add_argument("--figure", type=int, choices=sorted(FIGURES), help="OUT.png TAG=DIR ...: the paper's Fig. N")
+    p.add_argument("--above", type=float, help="with --runs: the level (default: Case II's escape level)")
+    p.add_argument("--final", action="store_true", help="with --paired: final returns instead of average returns")
+    p.add_argument("--changes", type=span, help="only environment changes A to B (--env-seed), e.g. 0-9")
+    p.add_argument("--seeds", type=positive, help="only the protocol's first S seeds of each change")
+    p.add_argument("args", nargs="*", metavar="ARG", help="directories, TAG=DIR pairs or A:B pairs (see above)")
+    return p
+
+
+def tagged(p, args, allowed):
+    """{tag: directory} of TAG=DIR arguments, each tag one of `allowed`, each directory real."""
+    out = {}
+    for a in args:
+        tag, eq, d = a.partition("=")
+        if not eq or not d:
+            p.error(f"{a!r} is not TAG=DIR (tags here: {', '.join(allowed)})")
+        if tag not in allowed:
+            p.error(f"{a!r}: tag {tag!r} is not one of {', '.join(allowed)}")
+        if not os.path.isdir(d):
+            p.error(f"{a!r}: {d} is not a directory")
+        out[tag] = d
+    if not out:
+        p.error(f"give at least one TAG=DIR (tags: {', '.join(allowed)})")
+    return out
+
+
+def main(argv=None):
+    p = parser()
+    a = p.parse_args(argv)
+    if a.above is not None and not a.runs:
+        p.error("--above applies only with --runs")
+    if a.final and not a.paired:
+        p.error("--final applies only with --paired")
+    if (a.changes or a.seeds) and a.runs:
+        p.error("--changes/--seeds do not apply with --runs (it lists every file)")
+    sel = dict(changes=a.changes, seeds=a.seeds)
+    try:
+        if a.table:
+            print(paper_table(a.table, tagged(p, a.args, TABLES[a.table][0]), **sel))
+        elif a.figure:
+            if not a.args or not a.args[0].endswith(".png"):
+                p.error("--figure N needs OUT.png first, then TAG=DIR ...")
+            tags = sorted({t for t, _ in FIGURES[a.figure]})
+            print(f"{paper_figure(a.figure, tagged(p, a.args[1:], tags), a.args[0], **sel)} panels saved to {a.args[0]}")
+        elif a.paired:
+            print(paired(p, a.args, a.final, sel))
+        else:
+            if not a.args:
+                p.error("give at least one results directory")
+            for d in a.args:
+                if not os.path.isdir(d):
+                    p.error(f"{d} is not a directory")
+            text = runs(a.args, a.above if a.above is not None else ESCAPED) if a.runs else markdown(a.args, **sel)
+            print(text)
+    except Refused as exc:
+        print(f"{p.prog}: refused: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:                  # e.g. ... | head: stop quietly, as cat would
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    return 0
+
+
+def paired(p, args, final, sel):
+    """--paired: 'A - B: d +- se over n changes' per pair A:B of args[1:] on directory args[0]."""
+    if len(args) < 2 or not os.path.isdir(args[0]):
+        p.error("--paired needs DIR then one or more A:B (methods, e.g. mix:ca)")
+    pairs = [x.split(":") for x in args[1:]]
+    for x, sides in zip(args[1:], pairs):
+        if len(sides) != 2:
+            p.error(f"{x!r} is not A:B")
+        for side in sides:
+            method, at, other = side.partition("@")
+            if method not in METHOD_NAMES:
+                p.error(f"{x!r}: {method!r} is not a method ({', '.join(METHOD_NAMES)})")
+            if at and not os.path.isdir(other):
+                p.error(f"{x!r}: {other} is not a directory")
+
+    def results_of(d, metric=None, tag=None):      # tag: the metric's name in the pair
+        return [dict(r, metric=tag or r["metric"], **({"average_return": r["final_return"]} if final else {}))
+                for r in load(d, **sel) if metric is None or r["metric"] == metric]
+    rs, lines = results_of(args[0]), []
+    for sides in pairs:
+        extra = [r for side in sides if "@" in side for r in results_of(side.split("@", 1)[1], side.split("@")[0], side)]
+        names = [METHOD_NAMES[side.split("@")[0]] + (f" ({side.split('@', 1)[1]})" if "@" in side else "") for side in sides]
+        d, se, n = paired_difference(rs + extra, *sides)
+        if n == 0:
+            raise Refused(f"{names[0]} and {names[1]} share no environment change in {args[0]}")
+        lines.append(f"{names[0]} - {names[1]}: {d:+.2f} +- {se:.2f} over {n} changes")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    if not args or args == ["--runs"]:
-        sys.exit(__doc__)
-    if args[0] == "--table":               # --table N TAG=DIR ...
-        print(paper_table(int(args[1]), _pairs(args[2:])))
-    elif args[0] == "--figure":            # --figure N OUT.png TAG=DIR ...
-        print(f"{paper_figure(int(args[1]), _pairs(args[3:]), args[2])} panels saved to {args[2]}")
-    elif args[0] == "--paired":            # --paired [--final] DIR A:B ...: paired differences
-        final = args[1] == "--final"
-
-        def results_of(d, metric=None, tag=None):    # tag: the metric's name in the pair
-            return [dict(r, metric=tag or r["metric"], **({"average_return": r["final_return"]} if final else {}))
-                    for r in load(d) if metric is None or r["metric"] == metric]
-        rs = results_of(args[2 if final else 1])
-        for pair in args[3 if final else 2:]:          # a side METHOD@OTHER_DIR: that directory's files
-            sides = pair.split(":")
-            extra = [r for side in sides if "@" in side
-                     for r in results_of(side.split("@", 1)[1], side.split("@")[0], side)]
-            name = lambda side: METHOD_NAMES[side.split("@")[0]] + (f" ({side.split('@', 1)[1]})" if "@" in side else "")
-            print(f"{name(sides[0])} - {name(sides[1])}: %+.2f +- %.2f over %d changes"
-                  % paired_difference(rs + extra, *sides))
-    elif args[0] != "--runs":
-        print(markdown(args))
-    elif args[1] == "--above":
-        print(runs(args[3:], float(args[2])))
-    else:
-        print(runs(args[1:]))
+    sys.exit(main())

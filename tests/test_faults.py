@@ -208,7 +208,7 @@ def test_a_diverged_return_is_strict_json_and_counted_in_tables(tmp_path, monkey
     r = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
     assert r["average_return"] is None and r["returns"][0] is None
     assert "diverged (1)" in tables.paper_table(4, {"1": str(tmp_path)})
-    assert "1 diverged" in tables.markdown([str(tmp_path)])
+    assert "diverged (1)" in tables.markdown([str(tmp_path)])
     assert store.finite({"a": [1.0, float("-inf"), np.float64("nan")], "b": 2}) == {"a": [1.0, None, None], "b": 2}
 
 

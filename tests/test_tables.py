@@ -1,6 +1,7 @@
 """tables.py: standard errors on hand-made data and a table from real results files."""
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -17,22 +18,19 @@ def test_mean_and_standard_error_hand_computed():
 
 def test_markdown_table_from_files(tmp_path):
     for seed, avg in enumerate([-10.0, -20.0]):
-        with open(tmp_path / f"case1_qu_change1_seed{seed}.json", "w") as fh:
-            json.dump(dict(case="1", metric="qu", seed=seed, average_return=avg), fh)
+        _result(tmp_path, "qu", seed, seed, [avg, avg])
     text = tables.markdown([str(tmp_path)])
     row = [line for line in text.splitlines() if line.startswith("| IW-IES-Qu")][0]
-    assert "-15.00 +- 5.00 (n=2)" in row and "-9.34" in row
+    assert "-15.00 +- 5.00 (2x1)" in row and "-9.34" in row
 
 
 def test_runs_lines_report_escape_and_population_spread(tmp_path):
     pop = dict(novelty_min=[0.5] * 60, novelty_max=[0.6] * 60, max_weight=[2.0] * 60)
     for seed, final in enumerate([-80.0, -10.0]):
-        with open(tmp_path / f"case2_n_change1_seed{seed}.json", "w") as fh:
-            json.dump(dict(case="2", metric="n", seed=seed, average_return=-60.0, final_return=final,
-                           returns=[-90.0, -70.0, final], population=pop), fh)
+        _result(tmp_path, "n", seed, seed, [-90.0, -70.0, final], case="2", population=pop)
     lines = tables.runs([str(tmp_path)]).splitlines()
-    assert lines[2].endswith("| -90.00 | -60.00 | -80.00 | - | 0.100 | 2.00 |")
-    assert lines[3].endswith("| -90.00 | -60.00 | -10.00 | 3 | 0.100 | 2.00 |")
+    assert lines[2].endswith("| -90.00 | -80.00 | -80.00 | - | 0.100 | 2.00 |")
+    assert lines[3].endswith("| -90.00 | -56.67 | -10.00 | 3 | 0.100 | 2.00 |")
     assert lines[-1].endswith("| IW-IES-N | 2 | -90.00 | -45.00 | 1 | 3.0 |")
     assert "| 2 | 2.0 |" in tables.runs([str(tmp_path)], level=-75.0).splitlines()[-1]
 
@@ -49,11 +47,17 @@ def test_bootstrap_band_hand_computed():
     assert hi[0] - mean[0] == pytest.approx(half, rel=0.1) and mean[0] - lo[0] == pytest.approx(half, rel=0.1)
 
 
-def _result(path, metric, env_seed, seed, returns, case="1"):
+def _result(path, metric, env_seed, seed, returns, case="1", horizon=100, population=None, **settings):
+    """A results file as run.py writes it (the fields store.read_result checks)."""
+    returns = [float(x) for x in returns]
+    s = dict(case=case, discrepancy=False, seed=seed, env_seed=env_seed, pop=16, sigma=0.05,
+             horizon=horizon, generations=len(returns), lr=1e-3, pretrain_lr=1e-2, goal_velocities="uniform")
+    s.update(settings)
+    r = dict(format=2, case=case, metric=metric, seed=seed, change=1, discrepancy=False, settings=s,
+             tasks=[[0.0, 0.0], [0.1, 0.1]], returns=returns, average_return=float(np.mean(returns)),
+             final_return=returns[-1], seconds=1.0, population=population or {})
     with open(path / f"case{case}_{metric}_change1_seed{seed}.json", "w") as fh:
-        json.dump(dict(case=case, metric=metric, seed=seed, change=1, returns=returns,
-                       average_return=float(np.mean(returns)), final_return=returns[-1],
-                       config=dict(env_seed=env_seed)), fh)
+        json.dump(r, fh)
 
 
 def test_paper_table_averages_seeds_then_runs_and_bolds_the_best(tmp_path):
@@ -85,43 +89,87 @@ def test_paper_figure_has_one_panel_per_case_and_is_a_png(tmp_path):
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
-def test_claims_held_or_not_on_hand_made_results(tmp_path):
+def test_claims_follow_the_one_rule_on_hand_made_results(tmp_path):
     d1, d2 = tmp_path / "case1", tmp_path / "case2"
     d1.mkdir(), d2.mkdir()
     for run in range(3):
         for metric, avg in [("fs", -40.0), ("ca", -30.0), ("qu", -11.0), ("mix", -10.0)]:
             _result(d1, metric, run, run, [avg + run, avg + run])
-    for run in range(10):      # N escapes 10/10, Mix 8/10, the others never
+    for run in range(10):      # N escapes on 10 of 10 changes, Mix on 8, the others never
         for metric, escaped in [("n", True), ("mix", run > 1), ("ca", False), ("qu", False), ("fs", False)]:
             _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
-    text = claims.claims({"1": str(d1), "2": str(d2)})
-    assert "- HELD: Case 1: IW-IES-Mix has the best" in text
-    assert "- HELD: Case 1: -Qu close to -Mix" in text
+    text = claims.judge({"1": str(d1), "2": str(d2)})
+    assert "- HELD: Case 1: IW-IES-Mix has the best" in text           # +1.00 +- 0.00 over Qu
+    assert "- HELD: Case 1: -Qu and -Mix beat CA, which beats FS" in text and "CA - FS +10.00 +- 0.00" in text
     # N averages higher (-50.0 against -55.9), but over 10 changes the paired difference
     # (-5.90 +- 3.93) is within two standard errors
-    assert "- UNDECIDED: Case 2: IW-IES-Mix has the best" in text and "difference -5.90 +- 3.93" in text
-    # Wilson 95%: 8/10 is [0.49, 0.94], 0/10 is [0, 0.28]: apart, so held
-    assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix 8/10 [0.49, 0.94]" in text
-    assert "CA 0/10 [0.00, 0.28]" in text
+    assert "- UNDECIDED: Case 2: IW-IES-Mix has the best" in text and "IW-IES-Mix - IW-IES-N -5.90 +- 3.93" in text
+    # escapes per change: Mix - CA = 0.8 +- 0.13, every novelty-plain pair beyond 2 se
+    assert "- HELD: Case 2: the novelty variants escape" in text and "IW-IES-Mix - CA +0.80 +- 0.13" in text
+    assert "IW-IES-Mix 8/10 changes (8/10 seeds)" in text and "CA 0/10 changes (0/10 seeds)" in text
     assert "0/10 escaped)" in tables.markdown([str(d2)]) and "8/10 escaped)" in tables.markdown([str(d2)])
-    for run in range(10, 12):  # CA escapes twice: 2/12 is [0.05, 0.45], above Mix's 8/12 low (0.39)
+    # the paper's numbers: Case 1's Qu (-9.34) lies within -12 +- 2 x 0.58, FS (-49.12) not
+    assert "IW-IES-Qu" in text.split("- Case 1: ")[1].split("differ")[0]
+    assert "FS +10.12 +- 0.58" in text
+    for run in range(10, 14):  # CA now escapes as often as Mix on the new changes: undecided
         for metric, escaped in [("n", True), ("mix", False), ("ca", True), ("qu", False), ("fs", False)]:
             _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
-    text = claims.claims({"2": str(d2)})
-    assert "- NOT HELD: Case 2: the novelty variants escape" in text
-    # N (-50 on all 12) now beats Mix (-79.5 on 4 of 12): -9.83 +- 4.19, beyond two errors
-    assert "- NOT HELD: Case 2: IW-IES-Mix has the best" in text and "difference -9.83 +- 4.19" in text
-    text = claims.claims({"1": str(d1)})
-    assert "- HELD: Case 1: -Qu close to -Mix" in text and "CA - FS +10.00 +- 0.00" in text
-    _result(d1, "fs", 9, 9, [20.0, 20.0])        # a change CA did not run: no paired evidence
-    assert "- HELD: Case 1: -Qu close to -Mix" in claims.claims({"1": str(d1)})
+    text = claims.judge({"2": str(d2)})
+    assert "- UNDECIDED: Case 2: the novelty variants escape" in text and "IW-IES-Mix - CA +0.29 +- 0.24 (14 changes)" in text
     for run in range(3):                                                 # FS now beats CA
         _result(d1, "fs", run, run, [-20.0 + run, -20.0 + run])
-    text = claims.claims({"1": str(d1)})
-    assert "- NOT HELD: Case 1: -Qu close to -Mix" in text and "CA - FS -10.00 +- 0.00" in text
+    text = claims.judge({"1": str(d1)})
+    assert "- NOT HELD: Case 1: -Qu and -Mix beat CA" in text and "CA - FS -10.00 +- 0.00" in text
     for run in range(3):                          # CA and FS now differ by noise: undecided
         _result(d1, "fs", run, run, [-30.0 + run + (-1) ** run, -30.0 + run + (-1) ** run])
-    assert "- UNDECIDED: Case 1: -Qu close to -Mix" in claims.claims({"1": str(d1)})
+    assert "- UNDECIDED: Case 1: -Qu and -Mix beat CA" in claims.judge({"1": str(d1)})
+
+
+def test_a_result_set_never_mixes(tmp_path):
+    """A copy in a subfolder or a symlink loop counts once; a second version of a run, or
+    one method's files of other settings, are refused with the files named."""
+    d = tmp_path / "case1"
+    d.mkdir()
+    for run in range(3):
+        _result(d, "ca", run, run, [-10.0 - run, -10.0])
+    (d / "copy").mkdir()
+    _result(d / "copy", "ca", 0, 0, [-10.0, -10.0])
+    os.symlink(".", d / "self")
+    assert len(tables.load(str(d))) == 3 and "(3x1)" in tables.markdown([str(d)])
+    _result(d / "copy", "ca", 0, 0, [-11.0, -10.0])
+    with pytest.raises(tables.Refused, match="same run .* other returns"):
+        tables.load(str(d))
+    _result(d / "copy", "ca", 5, 5, [-11.0, -10.0, -9.0])    # 3 generations, the others 2
+    os.remove(d / "copy" / "case1_ca_change1_seed0.json")
+    with pytest.raises(tables.Refused, match=r"different settings \(generations: 2 vs 3\)"):
+        tables.load(str(d))
+    assert len(tables.load(str(d), changes=range(0, 3))) == 3            # the set of changes 0-2
+
+
+def test_changes_and_seeds_pick_a_protocol_subset(tmp_path):
+    for run in range(4):
+        for s in range(3 if run < 2 else 1):             # runs 0-1 x 3 seeds, 2-3 x 1
+            _result(tmp_path, "mix", run, run + 1000 * s, [-10.0 * (run + 1) - s, 0.0])
+    assert tables.seeds_per_change(tables.load(str(tmp_path)), "mix") == "1-3"
+    text = tables.markdown([str(tmp_path)], changes=range(0, 2))
+    assert "(2x3)" in text
+    text = tables.markdown([str(tmp_path)], seeds=1)
+    assert "(4x1)" in text and "-12.50 +- 3.23 (4x1)" in text     # -5, -10, -15, -20 halved: -10,-20,-30,-40 /2
+
+
+def test_escape_level_follows_the_horizon(tmp_path):
+    _result(tmp_path, "ca", 0, 0, [-18.0, -17.6], case="2", horizon=20)   # stuck: below -0.5 x 20
+    _result(tmp_path, "n", 0, 0, [-18.0, -8.0], case="2", horizon=20)
+    rs = tables.load(str(tmp_path))
+    assert tables.escapes(rs, "ca") == (0, 1) and tables.escapes(rs, "n") == (1, 1)
+
+
+def test_the_paper_view_cuts_and_shifts_swimmer_only(tmp_path):
+    _result(tmp_path, "ca", 0, 0, [10.0] * 100 + [70.0] * 100, case="swimmer")
+    _result(tmp_path, "fs", 0, 0, [10.0] * 200, case="hopper")
+    sw, ho = sorted(tables.load(str(tmp_path)), key=lambda r: r["case"], reverse=True)
+    assert tables.value(sw) == 40.0 and tables.value(sw, "paper") == 10.0 - 50.0
+    assert tables.value(ho, "paper") == tables.value(ho) == 10.0
 
 
 def test_protocol_columns_cover_every_table_once():
@@ -139,11 +187,13 @@ def test_protocol_columns_cover_every_table_once():
 def test_paired_command_prints_hand_computed_differences(tmp_path):
     import subprocess
     import sys
+    main = tmp_path / "main"
+    main.mkdir()
     for run, (a, b) in enumerate([(-10.0, -14.0), (-20.0, -30.0)]):
-        _result(tmp_path, "mix", run, run, [a, a + 2])       # average a + 1, final a + 2
-        _result(tmp_path, "ca", run, run, [b, b])
+        _result(main, "mix", run, run, [a, a + 2])           # average a + 1, final a + 2
+        _result(main, "ca", run, run, [b, b])
     def paired(*flags):
-        return subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", *flags, str(tmp_path), "mix:ca"],
+        return subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", *flags, str(main), "mix:ca"],
                               capture_output=True, text=True, check=True).stdout
     # averages: differences 5 and 11 -> 8 +- 3; finals: 6 and 12 -> 9 +- 3
     assert paired() == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
@@ -152,6 +202,6 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
     other.mkdir()
     for run, a in enumerate([-11.0, -25.0]):                  # METHOD@DIR: another directory's files
         _result(other, "mix", run, run, [a, a])
-    out = subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", str(tmp_path), f"mix@{other}:ca"],
+    out = subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", str(main), f"mix@{other}:ca"],
                          capture_output=True, text=True, check=True).stdout
     assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5
