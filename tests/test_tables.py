@@ -205,3 +205,16 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
     out = subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", str(main), f"mix@{other}:ca"],
                          capture_output=True, text=True, check=True).stdout
     assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5
+
+
+def test_selection_picks_the_same_best_changes_for_every_method(tmp_path):
+    from reproduce import selection
+    for run in range(12):                        # -Mix best on changes 2..11; CA = -Mix - 10
+        for metric, avg in [("fs", -50.0), ("ca", -20.0 - run), ("n", -30.0), ("qu", -15.0), ("mix", -10.0 - run)]:
+            _result(tmp_path, metric, run, run, [avg, avg])
+        _result(tmp_path, "mix", run, run + 1000, [0.0, 0.0])      # seed 1: left out
+    lines = selection.selection_table("1", str(tmp_path))
+    ca = [line for line in lines if line.startswith("| CA |")][0]
+    assert "| -25.50 +- 1.04 | -24.50 +- 0.96 | -37.94 |" in ca     # all 12; changes 0-9
+    assert "The 10 changes (env seeds): 0, 1, 2, 3, 4, 5, 6, 7, 8, 9." in lines
+    assert "12 changes x seed 0" in lines[0]
