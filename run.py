@@ -37,12 +37,32 @@ def print_table(cfg, table):
     for method, avgs in table.items():
         cells = " | ".join(f"{a:8.2f}" for a in avgs)
         print(f"{METHOD_NAMES[method]:<11} | {cells} | {np.mean(avgs):8.2f} | {paper.get(method, float('nan')):6.2f}")
+    ours = protocol_means(tag, list(table))
+    if ours:
+        print(f"\nOur protocol on the same case (10 changes x 3 seeds, results/protocol; "
+              f"results/report/tables.md): " + ", ".join(f"{METHOD_NAMES[m]} {x:.2f} +- {se:.2f}"
+                                                         for m, (x, se) in ours.items()))
     if paper and table:
         n = PROTOCOL_TABLE[cfg.case] if not cfg.discrepancy else 3
         runs = "one environment change" if cfg.changes == 1 else f"{cfg.changes} environment changes"
         print(f"\nThis is {runs} with one ES seed.  The paper's numbers are means over 10 "
               "changes x 3 seeds, and one change can land far from that mean (docs/report.md "
               f"shows ours change by change).  The paper's protocol: python run.py --table {n}")
+
+
+def protocol_means(tag, methods):
+    """{method: (mean, standard error over changes)} of the committed protocol's development
+    set (changes 0-9 x 3 seeds) for this case, or {} where the clone has none."""
+    from reproduce import tables
+    d = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "protocol", f"case{tag}")
+    if not os.path.isdir(d):
+        return {}
+    try:
+        rs = tables.load(d, changes=range(10), seeds=3)
+    except tables.Refused:
+        return {}
+    return {m: tables.mean_se(xs) for m in methods
+            if len(xs := tables.per_run(rs, m)[0]) == 10 and tables.seeds_per_change(rs, m) == "3"}
 
 
 class Terminated(KeyboardInterrupt):

@@ -12,6 +12,12 @@ import numpy as np
 
 from reproduce import tables
 
+if {"-h", "--help"} & set(sys.argv[1:]) or len(sys.argv) > 3:
+    print(__doc__)
+    sys.exit(0 if len(sys.argv) <= 3 else 2)
+for arg in sys.argv[1:]:
+    if not os.path.isdir(arg):
+        sys.exit(f"python -m reproduce.complex_novelty: error: {arg} is not a directory")
 d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results", "protocol", "case3")
 rs = tables.load(d, changes=range(10))          # the development set: changes 0-9
 if sys.argv[2:]:

@@ -56,6 +56,11 @@ def with_floor_contacts(xml):
 
 
 def main():
+    if {"-h", "--help"} & set(sys.argv[1:]):
+        return print(__doc__)
+    if set(sys.argv[1:]) - {"--floor-contacts"}:
+        print("python -m reproduce.swimmer_scale: error: the only flag is --floor-contacts", file=sys.stderr)
+        sys.exit(2)
     if "--floor-contacts" in sys.argv:
         envs_mujoco.load_model = with_floor_contacts
         print("=== the swimmer's capsules collide with the floor")

@@ -19,7 +19,6 @@ Also checks that the protocol's IW-IES files of runs 0-2 equal those of
 `bash reproduce/run_locomotion.sh 0 2 authors` (results/locomotion/velocities-authors), run
 separately.
 """
-import itertools
 import os
 import sys
 
@@ -32,11 +31,7 @@ HERE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
 METHODS = list(BASELINES) + list(METRICS)
 
 
-def kendall_tau(a, b):
-    """Kendall's tau-a of two equally long sequences of scores (ties count as neither)."""
-    pairs = list(itertools.combinations(range(len(a)), 2))
-    s = sum(np.sign(a[i] - a[j]) * np.sign(b[i] - b[j]) for i, j in pairs)
-    return float(s / len(pairs))
+kendall_tau = tables.kendall_tau
 
 
 def seed0_of_runs(runs):
@@ -117,6 +112,11 @@ def robot_report(robot, runs):
 
 
 if __name__ == "__main__":
+    if {"-h", "--help"} & set(sys.argv[1:]):
+        sys.exit(print(__doc__))
+    if not all(r.isdigit() for r in sys.argv[1:]):
+        print("python -m reproduce.velocities: error: the arguments are run numbers (0 1 2 ...)", file=sys.stderr)
+        sys.exit(2)
     runs = [int(r) for r in sys.argv[1:]] or [0, 1, 2]
     print("# The robots' goal velocities: uniform draws against the authors' task files\n")
     print("`python -m reproduce.velocities" + (" " + " ".join(sys.argv[1:]) if sys.argv[1:] else "")

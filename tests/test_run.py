@@ -62,6 +62,10 @@ def test_command_line_adapts_and_saves_results(tmp_path):
     assert ca["tasks"] == r["tasks"] and ca["returns"][0] == r["returns"][0]   # same theta* to start
     table = p.stdout[p.stdout.index("Average return"):]
     assert "CA " in table and "IW-IES-Qu" in table and "python run.py --table 4" in table
+    from reproduce import tables            # beside it, the committed protocol's mean of the same case
+    rs = tables.load(os.path.join(ROOT, "results", "protocol", "case1"), changes=range(10), seeds=3)
+    qu = "IW-IES-Qu %.2f +- %.2f" % tables.mean_se(tables.per_run(rs, "qu")[0])
+    assert "Our protocol on the same case (10 changes x 3 seeds" in table and qu in table
 
 
 def test_help_shows_every_default():
@@ -221,3 +225,23 @@ def test_novelty_ref_new_runs_is_recorded_and_old_files_stay_valid(tmp_path):
     assert experiment.saved_settings(r)["novelty_ref"] == "old"
     p = cli("--case", "2", "--metric", "qu", "--novelty-ref", "new")
     assert p.returncode == 2 and "--novelty-ref applies only to -N and -Mix" in p.stderr
+
+
+def test_every_command_in_the_docs_exists_and_answers_help():
+    """README, EXERCISES.md and docs/ name commands a reader types: each script exists, and
+    each Python command answers --help with exit status 0 (its arguments checked, no work)."""
+    import re
+    texts = [open(os.path.join(ROOT, f)).read() for f in
+             ["README.md", "EXERCISES.md", *glob.glob("docs/*.md", root_dir=ROOT)]]
+    found = set(re.findall(r"python3? (-m [A-Za-z_][\w.]*|[\w/]+\.py)|bash ([\w/.]+\.sh)", "\n".join(texts)))
+    modules = sorted({m[3:] for m, _ in found if m.startswith("-m ")} - {"pytest"})
+    scripts = sorted({s for _, s in found if s} | {m for m, _ in found if m.endswith(".py")})
+    assert "reproduce.tables" in modules and "exercises.check" in modules and "run.py" in scripts
+    missing = [s for s in scripts if not os.path.isfile(os.path.join(ROOT, s))]
+    assert not missing, missing
+    procs = {m: subprocess.Popen([sys.executable, *(["-m", m] if m in modules else [m]), "--help"], cwd=ROOT,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for m in modules + [s for s in scripts if s.endswith(".py")]}
+    failed = {m: p.communicate(timeout=120)[1][-300:] for m, p in procs.items()}
+    failed = {m: err for m, err in failed.items() if procs[m].returncode != 0}
+    assert not failed, failed
