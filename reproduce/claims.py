@@ -63,7 +63,8 @@ def combine(verdicts):
 def compare(results, a, b, key):
     """(verdict, text) of "a beats b": the paired difference over changes, decided."""
     d, se, n = tables.paired_difference(results, a, b, key)
-    return decide(d, se), f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f} ({n} changes)"
+    seeds = tables.seeds_per_change(results, a)
+    return decide(d, se), f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f} ({n} changes x {seeds})"
 
 
 def escape_fraction(results, level=None):

@@ -115,7 +115,7 @@ def test_claims_follow_the_one_rule_on_hand_made_results(tmp_path):
         for metric, escaped in [("n", True), ("mix", False), ("ca", True), ("qu", False), ("fs", False)]:
             _result(d2, metric, run, run, [-80.0, -20.0 if escaped else -79.0], case="2")
     text = claims.judge({"2": str(d2)})
-    assert "- UNDECIDED: Case 2: the novelty variants escape" in text and "IW-IES-Mix - CA +0.29 +- 0.24 (14 changes)" in text
+    assert "- UNDECIDED: Case 2: the novelty variants escape" in text and "IW-IES-Mix - CA +0.29 +- 0.24 (14 changes x 1)" in text
     for run in range(3):                                                 # FS now beats CA
         _result(d1, "fs", run, run, [-20.0 + run, -20.0 + run])
     text = claims.judge({"1": str(d1)})
