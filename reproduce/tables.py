@@ -338,6 +338,12 @@ def per_run(results, method, key=lambda r: r["average_return"]):
     return xs, sum(r["metric"] == method and key(r) is not None for r in results)
 
 
+def universal_policies(results, method):
+    """How many universal policies a baseline's files start from (one per --universal-seed):
+    its cells' standard error leaves out the spread of pre-training beyond these."""
+    return len({saved_settings(r).get("universal_seed") for r in results if r["metric"] == method})
+
+
 def seeds_per_change(results, method):
     """'S' when every change of `method` has S seeds, else 'S1-S2' (an unequal set)."""
     counts = {}
@@ -457,6 +463,8 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
                              count_diverged(results[tag], m))
                 if xs and tag == "2":
                     cell = cell.replace(")", escape_note(results[tag], tag, m) + ")", 1)
+                if xs and m in BASELINES:                   # how many pre-trained policies it rests on
+                    cell = cell.replace(")", f", {universal_policies(results[tag], m)} universal)", 1)
                 row.append(cell)
             row.append(f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}")
         lines.append("| " + " | ".join(row) + " |")
