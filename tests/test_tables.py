@@ -218,3 +218,18 @@ def test_selection_picks_the_same_best_changes_for_every_method(tmp_path):
     assert "| -25.50 +- 1.04 | -24.50 +- 0.96 | -37.94 |" in ca     # all 12; changes 0-9
     assert "The 10 changes (env seeds): 0, 1, 2, 3, 4, 5, 6, 7, 8, 9." in lines
     assert "12 changes x seed 0" in lines[0]
+
+
+def test_the_committed_verdicts_are_what_claims_prints():
+    """README.md's and docs/report.md's verdict blocks equal claims.py's output on the
+    committed results (bash reproduce/make_report.sh writes them); outside the block the
+    README states no verdict by hand."""
+    import re
+    from reproduce import verdicts
+    assert verdicts.main(["--check"]) == 0
+    with open(os.path.join(verdicts.ROOT, "README.md")) as fh:
+        text = fh.read()
+    outside = text.split(verdicts.BEGIN)[0] + text.split(verdicts.END)[1]
+    assert not re.findall(r"reproduces|matches the paper|\bholds\b|\bbeats\b", outside)
+    block = verdicts.block()
+    assert "Development set" in block and "Held-out set" in block and "- HELD: " in block
