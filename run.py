@@ -19,6 +19,7 @@ import numpy as np
 
 from machinery import config
 from machinery import experiment
+from machinery import store
 from reproduce import protocol
 from names import METHOD_NAMES, PAPER, case_name
 
@@ -65,6 +66,50 @@ def protocol_means(tag, methods):
             if len(xs := tables.per_run(rs, m)[0]) == 10 and tables.seeds_per_change(rs, m) == "3"}
 
 
+class Console:
+    """Standard output that a failed write does not stop: on a full device or an I/O
+    error the run goes on and saves everything, the rest of its output is dropped, and
+    one warning says so (main then exits 1: what was asked for was not all printed).  A
+    closed pipe (BrokenPipeError) still stops the run, as `| head` expects."""
+
+    def __init__(self, stream):
+        self.stream, self.lost = stream, None
+
+    def _lose(self, exc):
+        self.lost = exc
+        try:                              # the unwritten buffer goes nowhere, not to the exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), self.stream.fileno())
+        except (OSError, ValueError):
+            pass
+        try:
+            print(f"run.py: warning: cannot write to standard output ({exc.strerror or exc}); "
+                  "going on without it, results files are saved as usual", file=sys.stderr, flush=True)
+        except OSError:
+            pass
+
+    def write(self, text):
+        if self.lost is None:
+            try:
+                return self.stream.write(text)
+            except BrokenPipeError:
+                raise
+            except OSError as exc:
+                self._lose(exc)
+        return len(text)
+
+    def flush(self):
+        if self.lost is None:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                raise
+            except OSError as exc:
+                self._lose(exc)
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, handled like Ctrl-C: the unfinished change stops, the finished ones stay."""
 
@@ -77,14 +122,16 @@ def main(argv=None):
     cfg = config.parse_config(argv, __doc__)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     signal.signal(signal.SIGTERM, terminate)
+    console = sys.stdout = Console(sys.stdout)
     try:
         if config.is_protocol(cfg):
             protocol.main(cfg, log)
-            return 0
-        table, saved = experiment.run(cfg, log)
-        print_table(cfg, table)
-        print("\nsaved:", *saved, sep="\n  ")
-        return 0
+        else:
+            table, saved = experiment.run(cfg, log)
+            print_table(cfg, table)
+            print("\nsaved:", *saved, sep="\n  ")
+        sys.stdout.flush()
+        return 1 if console.lost else 0
     except KeyboardInterrupt as stop:
         what = "terminated" if isinstance(stop, Terminated) else "interrupted"
         print(f"\n{what}: finished results are saved (and their curves), the unfinished "
@@ -93,9 +140,14 @@ def main(argv=None):
     except BrokenPipeError:               # e.g. run.py ... | head -1: stop quietly, as cat would
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except store.WriteError as exc:       # a full disk, ulimit -f, ...: named, its temporary file gone
+        print(f"run.py: {exc}", file=sys.stderr)
+        return 1
     except Exception as exc:              # a worker's error (or death) arrives here with its message
         print(f"run.py: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+    finally:
+        sys.stdout = console.stream
 
 
 if __name__ == "__main__":

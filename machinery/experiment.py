@@ -57,6 +57,17 @@ def saved_settings(r):
     return {**later, **r["settings"]}
 
 
+def recorded_config(cfg):
+    """The configuration a results file records: every Config field, with --out and
+    --cache relative to the output folder (out is "."; the protocol's shared cache is
+    "../cache"), so that a file names no directory of the machine that made it."""
+    config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
+    config["out"] = "."
+    if cfg.cache is not None:
+        config["cache"] = os.path.relpath(os.path.abspath(cfg.cache), os.path.abspath(cfg.out))
+    return config
+
+
 def cache_dir(cfg):
     return cfg.cache or os.path.join(cfg.out, "cache")
 
@@ -123,10 +134,10 @@ def plot_curves(path, cfg, curves):
            ylabel="return of theta", title=f"{case_name(tag(cfg))}, seed {cfg.seed}")
     ax.legend()
     fig.tight_layout()
-    tmp = f"{path}.tmp{os.getpid()}.png"
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        store.save_figure(fig, path, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 def env_factory(case, horizon, velocities="authors"):
@@ -199,7 +210,7 @@ def run(cfg, log=print):
     if cfg.resume:
         metrics, methods = missing(cfg, metrics), missing(cfg, methods)
     saved = []
-    config = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(Config)}
+    config = recorded_config(cfg)
 
     def record(method, k, returns, seconds, stats):
         path = result_path(cfg, method, k)
@@ -266,7 +277,8 @@ def result_path(cfg, method, k):
 
 def missing(cfg, methods):
     """The methods of `methods` with a results file still to write: missing, unreadable
-    (set aside by store.read_result) or made by other settings.  A file of other settings
+    or not a valid results file (store.read_result sets it aside, naming the reason), or
+    made by other settings.  A file of other settings
     stops the run (exit 2, naming the files and what differs), or with --on-stale
     recompute (the protocol's) is set aside as *.stale and recomputed."""
     todo, stale = [], []

@@ -254,10 +254,10 @@ def xpos_figure(dt, v_goals, b_star, offsets, metric, robot):
 def save(fig, path):
     """PNG, atomically; closes the figure.  Returns path."""
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    tmp = f"{path}.tmp{os.getpid()}.png"
-    fig.savefig(tmp, dpi=110)
-    _plt().close(fig)
-    os.replace(tmp, path)
+    try:
+        store.save_figure(fig, path, dpi=110)
+    finally:
+        _plt().close(fig)
     return path
 
 
