@@ -4,11 +4,11 @@ work (one line, exit 2).
 """
 import argparse
 import dataclasses
+import errno
 import importlib.util
 import math
 import os
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -136,18 +136,34 @@ class Config:
 
 
 # ---------------------------------------------------------------- configuration
-class _Parser(argparse.ArgumentParser):
+PROGRAM = "run.py"          # who fail() speaks for; another command names itself (set_program)
+
+
+def set_program(name):
+    """Make fail()'s lines (and Parser's) start with `name` instead of run.py's; returns the
+    name it replaces."""
+    global PROGRAM
+    old, PROGRAM = PROGRAM, name
+    return old
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line, PROGRAM: error: ..., and exit status 2."""
+
     def error(self, message):            # one line and exit status 2, before any work
         fail(message)
 
 
 def fail(message):
-    print(f"run.py: error: {message}", file=sys.stderr)
+    try:
+        print(f"{PROGRAM}: error: {message}", file=sys.stderr)
+    except OSError:
+        pass
     sys.exit(2)
 
 
 def parse_config(argv=None, description=__doc__):
-    parser = _Parser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = Parser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in dataclasses.fields(Config):
         flag = "--" + f.name.replace("_", "-")
         kind = f.type.__args__[0] if hasattr(f.type, "__args__") else f.type
@@ -269,8 +285,9 @@ def validate(cfg):
         fail("--pool ray needs Ray: pip install -r requirements-ray.txt")
     check_memory(cfg)
     root = protocol_root(cfg) if is_protocol(cfg) else cfg.out
-    writable("--out", root)
-    writable("--cache", cfg.cache or os.path.join(root, "cache"))
+    out, cache = longest_paths(cfg)
+    writable("--out", root, out)
+    writable("--cache" if cfg.cache else "--out", cfg.cache or os.path.join(root, "cache"), cache)
 
 
 def protocol_root(cfg):
@@ -278,14 +295,120 @@ def protocol_root(cfg):
     return os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
 
 
-def writable(name, path):
-    """Create `path` if needed and check that a file can be written in it (exit 2 if not)."""
+# The longest names a run writes.  store.atomic's temporary files carry the writer's pid
+# (Linux's largest, 4194304, has 7 digits) and the extension; store.set_aside's new names
+# add .unreadable.N or .stale.N.
+TEMPORARY = len(".tmp") + 7                     # + the extension for a PNG or an .npz
+ASIDE = len(".unreadable.99")
+DIGEST = 16                                     # store.cached's file names: NAME-{digest}.npz
+
+
+def methods_and_label(metric, compare, baseline):
+    """(the methods whose results a run of --metric, --compare, --baseline writes, the label
+    of its curves' PNG), as experiment.methods_of and experiment.run name them."""
+    compared = compare != "none" and metric in ("n", "qu", "mix") and baseline is None
+    metrics = {"all": METRICS, "none": ()}.get(metric, (metric,) + (compare,) * compared)
+    bases = {"all": BASELINES, None: ()}.get(baseline, (baseline,))
+    label = "+".join([metric] * (metric != "none") + [f"baseline-{baseline}"] * bool(baseline))
+    return metrics, bases, label
+
+
+def longest_paths(cfg):
+    """([path, ...] under --out, [path, ...] under --cache): the longest paths the run (or
+    every job of the protocol) writes there, each as the lengths of its components (the
+    sub-directories, then the file): results files with their temporary and set-aside names,
+    the curves' PNG, the pre-trained caches.  The protocol's are bounded over its jobs: each
+    column directory case{C}, every method, the largest seed r + 1000 s."""
+    if is_protocol(cfg):
+        R = cfg.runs or (2 if cfg.quick else 10)
+        S = cfg.seeds or (1 if cfg.quick else 3)
+        seed, changes = R - 1 + 1000 * (S - 1), 1
+        if cfg.table or cfg.figure:
+            tags = [*CASE_DEFAULTS, "1-disc"]
+            runs = [methods_and_label(m, "none", b) for m in (*METRICS, "all", "none")
+                    for b in (*BASELINES, "all", None) if (m, b) != ("none", None)]
+        else:
+            tags = [cfg.case + "-disc" * cfg.discrepancy]
+            runs = [methods_and_label(cfg.metric, "none", cfg.baseline)]
+        if cfg.table == 5:
+            tags, seed, runs = ["1"], 0, [methods_and_label(m, "none", None) for m in METRICS]
+    else:
+        tags, seed, changes = [cfg.case + "-disc" * cfg.discrepancy], cfg.seed, cfg.changes
+        runs = [methods_and_label(cfg.metric, cfg.compare, cfg.baseline)]
+    methods = {m for metrics, bases, _ in runs for m in metrics + bases}
+    results = max(len(f"case{t}_{m}_change{changes}_seed{seed}.json") for t in tags for m in methods)
+    curves = max(len(f"case{t}_{label}_seed{seed}.png") for t in tags for _, _, label in runs)
+    file = max(results + max(TEMPORARY, ASIDE), curves + TEMPORARY + len(".png"))
+    cases = {t.removesuffix("-disc") for t in tags}
+    caches = [f"universal-{b}-case{c}" for c in cases for b in methods if b in BASELINES]
+    caches += [f"pretrain-case{c}" for c in cases if methods & set(METRICS)]
+    cache = max(len(name) for name in caches) + len(f"-{'0' * DIGEST}.npz") + max(TEMPORARY + len(".npz"), ASIDE)
+    if not is_protocol(cfg):
+        return [(file,)], [(cache,)]
+    if cfg.table == 5:                  # OUT/protocol/table5/workers{w}/, and its own cache
+        out = [(len("table5"), len(f"workers{os.cpu_count() or 1}"), file)]
+        return out + ([] if cfg.cache else [(len("table5"), len("cache"), cache)]), [(cache,)]
+    return [(len("case") + max(map(len, tags)), file)], [(cache,)]
+
+
+def shown(path):
+    """`path` for a message: a very long one shortened, with its length."""
+    return path if len(path) <= 100 else f"{path[:40]}...{path[-40:]} ({len(path)} characters)"
+
+
+def not_a_directory(path):
+    """Why `path` cannot be made a directory, if one of its components is a symbolic link
+    to nothing, a loop of links or a file (else None: each is a directory or can be made)."""
+    parts = path.split(os.sep)
+    for i, part in enumerate(parts):
+        prefix = os.sep.join(parts[:i + 1]) or os.sep
+        if not part or os.path.isdir(prefix):
+            continue
+        if os.path.islink(prefix):
+            try:
+                os.stat(prefix)
+            except OSError as exc:
+                if exc.errno == errno.ELOOP:
+                    return f"{shown(prefix)} is a loop of symbolic links"
+            return f"{shown(prefix)} is a symbolic link to {shown(os.readlink(prefix))}, which does not exist"
+        if os.path.lexists(prefix):
+            return f"{shown(prefix)} is a file, not a directory"
+        return None                     # from here on, makedirs creates them
+    return None
+
+
+def writable(name, path, longest=((40,),)):
+    """Create `path` if needed and check that the run can write there (exit 2 if not): for
+    each entry of `longest` (component lengths: sub-directories, then a file; see
+    longest_paths), create and remove directories and a file of those lengths."""
+    why = not_a_directory(path)
+    if why:
+        fail(f"{name} {shown(path)}: cannot write there ({why})")
     try:
         os.makedirs(path, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path):
-            pass
     except OSError as exc:
-        fail(f"{name} {path}: cannot write there ({exc.strerror or exc})")
+        fail(f"{name} {shown(path)}: cannot write there ({exc.strerror or exc})")
+    stem = f".check{os.getpid()}-"
+    for parts in longest:
+        made, here = [], path
+        try:
+            for n in parts[:-1]:
+                here = os.path.join(here, (stem + "d" * n)[:n])
+                os.mkdir(here)
+                made.append(here)
+            probe = os.path.join(here, (stem + "f" * parts[-1])[:parts[-1]])
+            os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+            os.remove(probe)
+        except OSError as exc:
+            long = (f": the run writes paths of {len(path) + sum(n + 1 for n in parts)} characters there"
+                    if exc.errno == errno.ENAMETOOLONG else "")
+            fail(f"{name} {shown(path)}: cannot write there ({exc.strerror or exc}{long})")
+        finally:
+            for d in reversed(made):
+                try:
+                    os.rmdir(d)
+                except OSError:
+                    pass
 
 
 def memory_estimate(cfg):

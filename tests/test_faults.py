@@ -235,6 +235,33 @@ def test_flags_that_cannot_work_are_one_line_and_exit_2(args, says, tmp_path):
     assert p.stdout == ""
 
 
+def test_an_out_that_cannot_be_a_directory_or_is_too_long_is_refused_at_once(tmp_path, capsys):
+    os.symlink(tmp_path / "nowhere", tmp_path / "dangling")
+    os.symlink("loop", tmp_path / "loop")
+    (tmp_path / "file").write_text("")
+    deep = str(tmp_path)                      # 4041 characters, each component under 255
+    while len(deep) < 4041 - 201:
+        deep = os.path.join(deep, "d" * 200)
+    deep = os.path.join(deep, "e" * (4041 - len(deep) - 1))
+    assert len(deep) == 4041
+    for out, says in [(tmp_path / "dangling", f"{tmp_path / 'dangling'} is a symbolic link to "
+                                              f"{tmp_path / 'nowhere'}, which does not exist"),
+                      (tmp_path / "dangling" / "sub", f"{tmp_path / 'dangling'} is a symbolic link to"),
+                      (tmp_path / "loop", f"{tmp_path / 'loop'} is a loop of symbolic links"),
+                      (tmp_path / "file" / "x", f"{tmp_path / 'file'} is a file, not a directory"),
+                      (deep, "(4047 characters): cannot write there (File name too long: the run writes "
+                             "paths of 4098 characters there)")]:
+        with pytest.raises(SystemExit) as stop:
+            config.parse_config(["--case", "1", "--metric", "ca", "--out", str(out)])
+        err = capsys.readouterr().err
+        assert stop.value.code == 2 and err.count("\n") == 1 and err.startswith("run.py: error: --out ")
+        assert says in err and "File exists" not in err, err
+    assert not glob.glob(str(tmp_path / "**" / ".check*"), recursive=True)     # the probes removed
+    assert config.longest_paths(config.parse_config(["--case", "1", "--metric", "ca", "--out", str(tmp_path)])) == \
+        ([(len("case1_ca_change1_seed0.json.unreadable.99"),)],
+         [(len("pretrain-case1-0123456789abcdef.npz.tmp4194304.npz"),)])
+
+
 def test_pool_ray_without_ray_says_how_to_install(tmp_path):
     pytest.importorskip("importlib").util.find_spec("ray") is None or pytest.skip("Ray is installed")
     p = cli("--pool", "ray", "--out", str(tmp_path), timeout=30)
