@@ -158,6 +158,36 @@ class PuddleNav(NavEnv):
             self.space.add(pymunk.Circle(self.space.static_body, r, (c[0], c[1])))
 
 
+ESCAPE_MIN_HORIZON = 20         # shorter episodes have no escape level (escape_level)
+
+
+def escape_level(horizon):
+    """Case II's escape level for episodes of `horizon` steps: -0.5 H (-50 at H = 100).
+    A run *escapes* when the return of its unperturbed theta passes it.
+
+    Why it means getting round the square.  The square's lower edge is at c_y - 0.3 <=
+    -0.2 (|c_y| <= 0.1), so an agent below it is at least 0.7 from the goal (0, 0.5).  An
+    agent that stays at least 0.7 away for the whole episode starts 1.0 away and moves at
+    most BOUND = 0.1 in y a step, so its rewards (-distance - CTRL_COST ||a||^2) are at
+    most -0.9, -0.8, then -0.7 each: its return is at most -(0.7 H + 0.3) (-70.3 at H =
+    100, -14.3 at H = 20), below the level by 0.2 H + 0.3.  Conversely a return above
+    -0.5 H means the agent was closer than 0.7 to the goal, level with the square's lower
+    edge or past it, for more than 2/7 of the episode (or reached the goal).  The level
+    is the -50 this study always used at 100 steps, now scaled with the episode: at H =
+    20, a fixed -50 lay below the return of an agent that never moved.
+
+    Reaching it: a route round the square's nearer side (tests/test_escape.py drives one
+    through ObstacleNav) reaches the goal within 14 steps, with a return of -8.4 at the
+    hardest centre of [-0.1, 0.1]^2, (0, -0.1), whatever H.  Below ESCAPE_MIN_HORIZON = 20
+    steps the level (-0.5 H) leaves that route too thin a margin (at 17 steps 0.1; at 16
+    it cannot pass), so shorter horizons are refused (ValueError)."""
+    if not horizon >= ESCAPE_MIN_HORIZON:
+        raise ValueError(f"Case II's escape level needs episodes of at least {ESCAPE_MIN_HORIZON} "
+                         f"steps, got {horizon}: a route round the square takes 14 steps and scores "
+                         "about -8.4, and -0.5 H must stay clearly below that")
+    return -0.5 * horizon
+
+
 CASES = {1: GoalNav, 2: ObstacleNav, 3: PuddleNav}
 
 

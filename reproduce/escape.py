@@ -12,8 +12,10 @@
 
 Case II (`envs_nav.ObstacleNav`): start (0, -0.5), goal (0, 0.5), a 0.6 x 0.6 square whose
 centre the new environments draw from U(-0.1, 0.1)^2.  A run *escapes* when the return of
-the unperturbed theta passes ESCAPE_LEVEL (-50) at some generation: an agent that stays
-below the square is at least 0.7 from the goal for most of its 100 steps and cannot.
+the unperturbed theta passes the escape level, envs_nav.escape_level(H) = -0.5 H (-50 at
+the default 100 steps) at some generation: an agent that stays below the square is at
+least 0.7 from the goal, and one that stays so for the whole episode scores at most
+-(0.7 H + 0.3).  Horizons under 20 steps are refused (the level could hardly be reached).
 
 --theta: `seed:S` is this project's theta* (pre-trained as `run.py --case 2 --seed S`
 does, cached in --cache), or the path of an .npz file holding `theta` (d,) (the MLP
@@ -26,6 +28,7 @@ remedies.py says what each does.  Tables: escape_tables.py.
 Every result is one JSON file, written as soon as its run ends; existing files are skipped,
 so every command resumes.  --stop-on-escape (draws and map; on by default there) ends a
 run at its escape generation: its escape counts, its average return is not reported.
+Every argument is checked before any work (one line, escape.py: error: ..., exit 2).
 """
 import argparse
 import glob
@@ -33,6 +36,7 @@ import json
 import os
 import sys
 import time
+import zipfile
 
 import numpy as np
 
@@ -43,21 +47,26 @@ import nes
 from machinery import pool
 from machinery import store
 import weights
-from names import METHOD_NAMES
+from envs_nav import escape_level
+from names import METHOD_NAMES, METRICS
 from reproduce import remedies
 from reproduce.remedies import REMEDIES, adapt, start_preactivation
-from reproduce.tables import ESCAPED as ESCAPE_LEVEL, first_above, wilson_interval
+from reproduce.tables import first_above, wilson_interval
+
+DEFAULT_HORIZON = config.Config.horizon          # run.py's episodes, and the escape study's
+
 
 # ---------------------------------------------------------------- counting escapes
-def escape_generation(returns, level=ESCAPE_LEVEL):
-    """1-based generation of the first return above `level`, or None (never escaped):
+def escape_generation(returns, horizon=DEFAULT_HORIZON, level=None):
+    """1-based generation of the first return above `level` (default: the escape level
+    of episodes of `horizon` steps, envs_nav.escape_level), or None (never escaped):
     tables.first_above, whose None entries (non-finite returns) never count."""
-    return first_above(returns, level)
+    return first_above(returns, escape_level(horizon) if level is None else level)
 
 
-def count_escapes(curves, level=ESCAPE_LEVEL):
+def count_escapes(curves, horizon=DEFAULT_HORIZON, level=None):
     """(runs that escaped, runs) over a list of return curves."""
-    hits = [escape_generation(c, level) is not None for c in curves]
+    hits = [escape_generation(c, horizon, level) is not None for c in curves]
     return sum(hits), len(hits)
 
 
@@ -138,6 +147,7 @@ def run_case2(path, cfg, evaluator, metric, theta, b_star, square, seed_key, rem
     is_trap = trapped(theta, square, cfg.horizon)
     record = dict(case="2", metric=metric, remedy=remedy, square=list(map(float, square)),
                   seed_key=list(seed_key), decay_n=cfg.decay_n, generations=cfg.generations,
+                  horizon=cfg.horizon, escape_level=escape_level(cfg.horizon),
                   theta_star_trapped=bool(is_trap[0]), theta_star_freeze_step=is_trap[1],
                   seconds=time.perf_counter() - start, **meta, **out)
     if not out["stopped_early"]:
@@ -227,8 +237,10 @@ def draw_map(directory, theta, k, methods, horizon=100, fine=41):
     fig.suptitle("Case II escapes per square centre (k/n: escapes / ES seeds)\n"
                  "hatched: theta* freezes after its first step", fontsize=9, y=1.04)
     path = os.path.join(directory, "escape_map.png")
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        store.save_figure(fig, path, dpi=110, bbox_inches="tight")
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -307,8 +319,10 @@ def draw_freeze(path, theta, marks, label, fine=81):
     ax.title.set_fontsize(8)
     ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        store.save_figure(fig, path, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def cmd_cases(a):
@@ -332,7 +346,7 @@ def cmd_cases(a):
 
 
 def seed_list(text):
-    """'0-9' -> [0, ..., 9]; '0,3,5' -> [0, 3, 5]."""
+    """'0-9' -> [0, ..., 9]; '0,3,5' -> [0, 3, 5] (ValueError if it is neither)."""
     out = []
     for part in text.split(","):
         lo, _, hi = part.partition("-")
@@ -340,9 +354,13 @@ def seed_list(text):
     return out
 
 
+RUNNING = ("draws", "map", "trap", "cases", "probe")      # the commands that run something
+READING = ("summary", "mechanism", "paired")              # the ones that read results directories
+
+
 def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=["draws", "map", "trap", "cases", "summary", "mechanism", "paired", "probe"])
+    p = config.Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("command", choices=[*RUNNING, *READING])
     p.add_argument("--draw", type=int, default=1, help="probe: which of the --n draws")
     p.add_argument("dirs", nargs="*", help="summary: results directories")
     p.add_argument("--theta", default="seed:0", help="seed:S (ours) or an .npz path (theta (d,), b_star (H, 2))")
@@ -365,25 +383,114 @@ def parse(argv):
     p.add_argument("--quiet", action="store_true")
     a, rest = p.parse_known_args(argv)
     a.run_args = rest          # anything else is a run.py flag (e.g. --decay-n 0.1667 --generations 40)
-    a.seed_list, a.method_list = seed_list(a.seeds), a.methods.split(",")
     if a.label is None:
         a.label = a.theta if a.theta.startswith("seed:") else os.path.basename(a.theta)
     if a.cache is None:
         a.cache = f"results/navigation/case{2 if a.command != 'cases' else a.case}/cache"
+    check(a)
+    if a.command in RUNNING:   # run.py's checks of --out and --cache then look at ours, not at ./runs
+        a.run_args = ["--out", a.out, "--cache", a.cache, *a.run_args]
     return a
 
 
+def _npz(flag, path, names):
+    """The arrays `names` of the .npz file at `path`, or exit 2 naming the flag."""
+    what = f"{flag} {path}: not an .npz file holding {' and '.join(names)}"
+    if not os.path.isfile(path):
+        config.fail(f"{flag} {path}: no such file")
+    try:
+        if not zipfile.is_zipfile(path):
+            config.fail(f"{what} (it is no .npz archive)")
+        with np.load(path) as z:
+            return [np.asarray(z[name], dtype=float) for name in names]
+    except Exception as exc:            # OSError, BadZipFile, KeyError, ValueError, ...
+        config.fail(f"{what} ({type(exc).__name__}: {exc})")
+
+
+def check(a):
+    """Every argument, before any work: one line naming the flag and exit 2 (config.fail)."""
+    fail = config.fail
+    if a.command in READING:
+        a.dirs += [x for x in a.run_args if not x.startswith("-")]
+        flags = [x for x in a.run_args if x.startswith("-")]
+        if flags:
+            fail(f"{flags[0]} does not apply to {a.command}")
+        need = 2 if a.command == "paired" else 1
+        if len(a.dirs) < need:
+            fail(f"{a.command} needs " + ("a base directory and at least one other" if need == 2
+                                          else "at least one results directory"))
+        for d in a.dirs:
+            if not os.path.isdir(d):
+                fail(f"{a.command}: {d} is not a directory")
+        return
+    if a.dirs:
+        fail(f"{a.command} takes no directories, got {' '.join(a.dirs)}")
+    try:
+        a.seed_list = seed_list(a.seeds)
+    except ValueError:
+        a.seed_list = []
+    if not a.seed_list or min(a.seed_list) < 0:
+        fail(f"--seeds {a.seeds}: give seeds >= 0 as FROM-TO (FROM <= TO) or a list, e.g. 0-9 or 0,3,5")
+    a.method_list = a.methods.split(",")
+    unknown = [m for m in a.method_list if m not in METRICS]
+    if unknown:
+        fail(f"--methods: {unknown[0]!r} is none of {', '.join(METRICS)}")
+    for name in ("n", "grid"):
+        if getattr(a, name) < 1:
+            fail(f"--{name} must be a positive integer, got {getattr(a, name)}")
+    if a.draw_seed < 0:
+        fail(f"--draw-seed must be >= 0, got {a.draw_seed}")
+    if a.command == "probe" and not 0 <= a.draw < a.n:
+        fail(f"--draw must be one of the --n {a.n} draws, 0 to {a.n - 1}, got {a.draw}")
+    if a.squares_from is not None:
+        if a.command != "draws":
+            fail(f"--squares-from applies only to draws, not {a.command}")
+        (tasks,) = _npz("--squares-from", a.squares_from, ["tasks"])
+        if tasks.ndim != 2 or tasks.shape[1] != 2 or not len(tasks):
+            fail(f"--squares-from {a.squares_from}: tasks has shape {tasks.shape}, not (n, 2)")
+    if a.command == "trap" and a.run_args:
+        fail(f"{a.run_args[0]} does not apply to trap (it runs no ES)")
+    mine = ["--out", a.out, "--cache", a.cache]
+    if a.command == "cases":
+        case_config(a.case, [*mine, "--seed", str(max(a.seed_list)), *a.run_args])
+    else:
+        cfg = case_config(2, [*mine, *a.run_args])   # run.py's flags: refused as run.py refuses them
+        try:
+            escape_level(cfg.horizon)
+        except ValueError as exc:
+            fail(f"--horizon {cfg.horizon}: {exc}")
+        if a.theta.startswith("seed:"):
+            if not a.theta[5:].isdigit():
+                fail(f"--theta {a.theta}: seed:S needs an integer S >= 0")
+            if cfg.horizon != DEFAULT_HORIZON:
+                fail(f"--theta {a.theta} is pre-trained on {DEFAULT_HORIZON}-step episodes, not "
+                     f"--horizon {cfg.horizon}: give an .npz file for that horizon")
+        else:
+            theta, b_star = _npz("--theta", a.theta, ["theta", "b_star"])
+            d = nes.num_params(2, 2)
+            if theta.shape != (d,):
+                fail(f"--theta {a.theta}: theta has shape {theta.shape}, the policy "
+                     f"2 -> {' -> '.join(map(str, nes.HIDDEN))} -> 2 has ({d},)")
+            steps = "H" if a.command == "trap" else cfg.horizon     # trap rolls out len(b_star) steps
+            if b_star.ndim != 2 or b_star.shape[1] != 2 or (steps != "H" and len(b_star) != steps):
+                fail(f"--theta {a.theta}: b_star has shape {b_star.shape}, not ({steps}, 2)")
+
+
 def main(argv=None):
-    a = parse(sys.argv[1:] if argv is None else argv)
-    if a.command == "paired":                 # paired BASE DIR...
-        print(escape_tables.paired(a.dirs[0], a.dirs[1:]))
+    program = config.set_program("escape.py")
+    try:
+        a = parse(sys.argv[1:] if argv is None else argv)
+        if a.command == "paired":                 # paired BASE DIR...
+            print(escape_tables.paired(a.dirs[0], a.dirs[1:]))
+            return 0
+        if a.command in ("summary", "mechanism"):
+            print(escape_tables.summary(a.dirs) if a.command == "summary" else
+                  "\n\n".join(escape_tables.mechanism(d) for d in a.dirs))
+            return 0
+        {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
         return 0
-    if a.command in ("summary", "mechanism"):
-        print(escape_tables.summary(a.dirs) if a.command == "summary" else
-              "\n\n".join(escape_tables.mechanism(d) for d in a.dirs))
-        return 0
-    {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
-    return 0
+    finally:
+        config.set_program(program)
 
 
 if __name__ == "__main__":

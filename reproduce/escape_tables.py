@@ -8,7 +8,7 @@ import numpy as np
 
 from names import METHOD_NAMES
 from reproduce.remedies import COLLAPSED
-from reproduce.tables import ESCAPED as ESCAPE_LEVEL, wilson_interval
+from reproduce.tables import wilson_interval
 
 
 def map_table(directory, cells, methods):
@@ -29,8 +29,9 @@ def map_table(directory, cells, methods):
     return "\n".join(lines)
 
 
-def summary(directories, level=ESCAPE_LEVEL):
-    """Markdown: per directory and method, escapes k/n with Wilson's 95% interval, on
+def summary(directories):
+    """Markdown: per directory and method, escapes k/n (each run's escape_generation, found
+    at its horizon's escape level, envs_nav.escape_level) with Wilson's 95% interval, on
     theta*-trapped and escapable squares, the mean average return of the runs that ran
     to the end, and the mean seconds per run."""
     lines = ["| results | method | escapes | Wilson 95% | trapped squares | other squares | "

@@ -23,7 +23,8 @@ import numpy as np
 
 import nes
 import weights
-from reproduce.tables import ESCAPED as ESCAPE_LEVEL, first_above
+from envs_nav import escape_level
+from reproduce.tables import first_above
 
 
 # ---------------------------------------------------------------- the population's spread
@@ -145,14 +146,20 @@ class _Escaped(Exception):
 
 
 def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="none",
-          stop_on_escape=False, level=ESCAPE_LEVEL):
+          stop_on_escape=False, level=None):
     """Adapt theta* to `task` with `metric` and `remedy`, as change 1 of nes.iwies does
     (same keys, same schedule from cfg; remedy 'none' gives its returns bit for bit).
+    level: the escape level (default: Case II's for cfg.horizon, envs_nav.escape_level;
+    other cases have none, and their escape_generation is None).
 
     Returns a dict: returns (per generation), escape_generation, stopped_early, spread
     (behaviour_spread per generation), sigma (per generation), first_move_sd
     (standard deviation over the population of the first move's x and y), start_preact
     (start_preactivation of theta at the start, per generation; navigation only)."""
+    if level is None and cfg.case == "2":
+        level = escape_level(cfg.horizon)
+    if stop_on_escape and level is None:
+        raise ValueError(f"stop_on_escape needs an escape level: case {cfg.case} has none")
     if metric == "fs":
         env = evaluator.env
         theta_star = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0],
@@ -188,5 +195,5 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, task, seed_key, remedy="no
         out["stopped_early"] = False
     except _Escaped:
         out["stopped_early"] = True
-    out["escape_generation"] = first_above(out["returns"], level)
+    out["escape_generation"] = None if level is None else first_above(out["returns"], level)
     return out

@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+import envs_nav
 from reproduce import escape
 from reproduce import escape_tables
 from machinery import experiment
@@ -29,6 +30,58 @@ def test_escape_generation_on_hand_made_curves():
     assert escape.escape_generation([]) is None
     assert escape.escape_generation([-30.0, -20.0], level=-25.0) == 2
     assert escape.count_escapes([[-90, -40], [-90, -90], [-10], [-51]]) == (2, 4)
+    # 20-step episodes: the level is -10, so a stuck -17.6 is no escape (the issue's CA)
+    assert escape.escape_generation([-17.98, -17.56], horizon=20) is None
+    assert escape.escape_generation([-17.98, -9.5], horizon=20) == 2
+    assert escape.count_escapes([[-17.6], [-8.4]], horizon=20) == (1, 2)
+
+
+# ---------------------------------------------------------------- the escape level
+def _route(env, waypoints):
+    """The return of an agent driven straight at each waypoint in turn (as far as
+    BOUND allows a step), on env's episode."""
+    env.reset()
+    total, points = 0.0, list(waypoints)
+    for _ in range(env.horizon):
+        here = np.array([env.x, env.y])
+        while len(points) > 1 and np.abs(np.asarray(points[0]) - here).max() < 1e-9:
+            points.pop(0)
+        _, r, terminated, truncated, _ = env.step(np.clip(np.asarray(points[0]) - here, -0.1, 0.1))
+        total += r
+        if terminated or truncated:
+            break
+    return total
+
+
+def _around(env, cx, cy, side, gap=1e-3):
+    """The route round the square's side (+1 right, -1 left), to the goal."""
+    x = cx + side * (env.half + gap)
+    return _route(env, [(x, cy - env.half - gap), (x, cy + env.half + gap), env.goal_pos])
+
+
+@pytest.mark.parametrize("horizon", [20, 37, 100])
+def test_the_escape_level_lies_between_a_stuck_agent_and_a_route_round_the_square(horizon):
+    level = envs_nav.escape_level(horizon)
+    assert level == -0.5 * horizon
+    env = envs_nav.ObstacleNav(horizon)
+    for cx in (-0.1, 0.0, 0.1):
+        for cy in (-0.1, 0.0, 0.1):
+            env.set_task([cx, cy])
+            # straight up into the square's lower edge, stuck there to the end: at best -(0.7 H + 0.3)
+            stuck = _route(env, [(0.0, 0.5)])
+            assert stuck <= -(0.7 * horizon + 0.3) + 1e-9 < level
+            # round the nearer side: past the level, the goal reached in 14 steps
+            assert max(_around(env, cx, cy, 1), _around(env, cx, cy, -1)) > level + 1.5
+
+
+def test_horizons_too_short_for_an_escape_level_are_refused():
+    assert envs_nav.escape_level(100) == -50.0              # the study's level at 100 steps, as before
+    for horizon in (19, 10, 0):
+        with pytest.raises(ValueError, match="at least 20 steps"):
+            envs_nav.escape_level(horizon)
+    env = envs_nav.ObstacleNav(16)
+    env.set_task([0.0, -0.1])                              # the hardest centre: the lower edge at -0.4
+    assert _around(env, 0.0, -0.1, 1) < -0.5 * 16          # why: at 16 steps the route cannot pass -0.5 H
 
 
 def test_wilson_interval_solves_the_score_equation():
@@ -131,7 +184,7 @@ def test_knn_weight_fn_archive_grows_with_theta_behaviours():
 
 # ---------------------------------------------------------------- adaptation
 def _tiny_cfg(*extra):
-    return escape.case_config(2, ["--generations", "4", "--horizon", "12", *extra])
+    return escape.case_config(2, ["--generations", "4", "--horizon", "20", *extra])
 
 
 def test_evolve_constant_sigma_function_is_bit_identical_and_a_varying_one_is_not():
@@ -150,8 +203,8 @@ def test_adapt_without_remedy_is_nes_iwies_bit_for_bit(metric):
     cfg = _tiny_cfg()
     cfg.tasks = [np.array([0.5, 0.5]), np.array([0.02, -0.05])]
     rng = np.random.default_rng(1)
-    theta, b_star = nes.init_theta(2, 2, rng), rng.uniform(-0.5, 0.5, (12, 2))
-    with pool.Evaluator(experiment.env_factory("2", 12), workers=1) as ev:
+    theta, b_star = nes.init_theta(2, 2, rng), rng.uniform(-0.5, 0.5, (20, 2))
+    with pool.Evaluator(experiment.env_factory("2", 20), workers=1) as ev:
         _, _, returns, _ = next(nes.iwies(ev, cfg.tasks, metric, cfg, cfg.seed, (theta, b_star)))
         out = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1))
         for remedy in ("sigma", "newref", "knn"):       # each remedy runs and records its telemetry
@@ -164,8 +217,8 @@ def test_adapt_without_remedy_is_nes_iwies_bit_for_bit(metric):
 def test_stop_on_escape_ends_the_run_at_the_escape():
     cfg = _tiny_cfg()
     theta = nes.init_theta(2, 2, np.random.default_rng(2))
-    with pool.Evaluator(experiment.env_factory("2", 12), workers=1) as ev:
-        out = remedies.adapt(cfg, ev, "n", theta, np.zeros((12, 2)), np.zeros(2), (0, 1, 1),
+    with pool.Evaluator(experiment.env_factory("2", 20), workers=1) as ev:
+        out = remedies.adapt(cfg, ev, "n", theta, np.zeros((20, 2)), np.zeros(2), (0, 1, 1),
                            stop_on_escape=True, level=-1e9)      # every return is above -1e9
     assert out["stopped_early"] and out["returns"] and len(out["returns"]) == 1
     assert out["escape_generation"] == 1
@@ -173,16 +226,19 @@ def test_stop_on_escape_ends_the_run_at_the_escape():
 
 def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     theta_file = tmp_path / "theta.npz"
-    np.savez(theta_file, theta=nes.init_theta(2, 2, np.random.default_rng(3)), b_star=np.zeros((8, 2)))
+    np.savez(theta_file, theta=nes.init_theta(2, 2, np.random.default_rng(3)), b_star=np.zeros((20, 2)))
     out = tmp_path / "map"
     cmd = [sys.executable, "-m", "reproduce.escape", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
-           "--methods", "ca,n", "--out", str(out), "--generations", "2", "--horizon", "8", "--quiet", "--full"]
+           "--methods", "ca,n", "--out", str(out), "--cache", str(tmp_path / "cache"), "--generations", "2",
+           "--horizon", "20", "--quiet", "--full"]
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     cells = sorted(glob.glob(str(out / "cell*_seed0.json")))
     assert len(cells) == 8 and (out / "escape_map.png").stat().st_size > 1000
     r = json.load(open(out / "cell1_0_n_seed0.json"))
     assert r["square"] == [0.1, -0.1] and len(r["returns"]) == 2 and r["theta"] == "theta.npz"
+    assert r["horizon"] == 20 and r["escape_level"] == -10.0
+    assert r["escape_generation"] == escape.escape_generation(r["returns"], horizon=20)
     stamps = [os.path.getmtime(c) for c in cells]
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
@@ -213,3 +269,46 @@ def test_paired_compares_the_same_seeds(tmp_path):
     line = escape_tables.paired(str(tmp_path / "base"), [str(tmp_path / "var")]).splitlines()[-1]
     # base -20 +- 5.77 (sd 10 / sqrt 3); differences -1, 0, -5: mean -2, se = sd(-1, 0, -5) / sqrt(3) = 1.53
     assert "| 3 | -20.00 +- 5.77 | -22.00 | -2.00 +- 1.53 | no |" in line
+
+
+# ---------------------------------------------------------------- arguments, before any work
+@pytest.mark.parametrize("args, says", [
+    (["trap", "--theta", "README.md"], "--theta README.md: not an .npz file holding theta and b_star"),
+    (["trap", "--theta", "no-such.npz"], "--theta no-such.npz: no such file"),
+    (["draws", "--methods", "n,bogus"], "--methods: 'bogus' is none of fs, ca, n, qu, mix"),
+    (["cases", "--seeds", "5-2"], "--seeds 5-2: give seeds >= 0 as FROM-TO"),
+    (["map", "--seeds", "x"], "--seeds x:"),
+    (["draws", "--horizon", "12"], "--horizon 12: Case II's escape level needs episodes of at least 20 steps"),
+    (["draws", "--horizon", "50"], "--theta seed:0 is pre-trained on 100-step episodes"),
+    (["draws", "--generations", "0"], "--generations must be a positive integer"),
+    (["probe", "--draw", "30"], "--draw must be one of the --n 30 draws"),
+    (["map", "--grid", "0"], "--grid must be a positive integer"),
+    (["trap", "--generations", "3"], "--generations does not apply to trap"),
+    (["summary", "/nonexistent"], "summary: /nonexistent is not a directory"),
+    (["paired", "."], "paired needs a base directory and at least one other"),
+    (["bogus"], "invalid choice: 'bogus'"),
+])
+def test_escape_arguments_are_checked_before_any_work(args, says, tmp_path, monkeypatch, capsys):
+    def no_work(*a, **kw):
+        pytest.fail("pre-training started before the arguments were checked")
+    monkeypatch.setattr(escape, "load_theta", no_work)
+    monkeypatch.setattr(experiment, "pretrained", no_work)
+    monkeypatch.chdir(ROOT)
+    with pytest.raises(SystemExit) as stop:
+        escape.main([*args, "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1, err
+    assert err.startswith("escape.py: error: ") and says in err, err
+
+
+def test_a_theta_file_of_the_wrong_shape_is_refused(tmp_path, capsys):
+    bad = tmp_path / "theta.npz"
+    np.savez(bad, theta=np.zeros(5), b_star=np.zeros((100, 2)))
+    with pytest.raises(SystemExit):
+        escape.main(["draws", "--theta", str(bad), "--out", str(tmp_path / "out"), "--cache", str(tmp_path)])
+    assert f"--theta {bad}: theta has shape (5,), the policy 2 -> 128 -> 128 -> 2 has (17154,)" in capsys.readouterr().err
+    np.savez(bad, theta=np.zeros(17154), b_star=np.zeros((100, 2)))
+    with pytest.raises(SystemExit):
+        escape.main(["draws", "--theta", str(bad), "--horizon", "20", "--out", str(tmp_path / "out"),
+                     "--cache", str(tmp_path)])
+    assert "b_star has shape (100, 2), not (20, 2)" in capsys.readouterr().err
