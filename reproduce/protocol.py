@@ -12,6 +12,8 @@ it stopped (a file of other settings is set aside as *.stale and recomputed).  T
 tables and figures read only the files of this protocol's jobs.  Reporting is tables.py's.
 """
 import concurrent.futures
+import fcntl
+import json
 import os
 import time
 
@@ -19,7 +21,7 @@ import numpy as np
 
 from machinery import store
 from reproduce import tables
-from machinery.config import PASS_ON, parse_config, protocol_root
+from machinery.config import PASS_ON, fail, parse_config, protocol_root, shown
 from machinery.experiment import methods_of, missing, run, saved_settings, settings, tag
 from names import BASELINES, METHOD_NAMES, METRICS
 from machinery.pool import process_pool, ray_pool, results, stop, submit
@@ -27,6 +29,104 @@ from machinery.pool import process_pool, ray_pool, results, stop, submit
 SEEDS = ("seed", "env_seed", "universal_seed")      # differ from job to job of one column
 
 QUICK = dict(generations=6, pretrain_generations=6, pop=4)
+
+
+def job_settings(cfg):
+    """{name: value} of the settings every job of this protocol is given (--quick's, then
+    the flags of PASS_ON given on the command line)."""
+    settings = dict(QUICK) if cfg.quick else {}
+    settings.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
+    return settings
+
+
+# ---------------------------------------------------------------- one protocol per folder
+LOCK = ".protocol.lock"
+NEUTRAL = ("start_method",)       # settings that change no number: protocols may differ in them
+
+
+def lock(root, settings):
+    """Hold the protocol's folder `root` for this process's life (returns the lock's file
+    descriptor; os.close releases it).  The lock file root/.protocol.lock holds the
+    settings of the protocols holding it and their pids; each holds a shared flock on
+    it, which the kernel drops when the process ends however it ends (so a killed
+    protocol leaves no stale lock).  Protocols of the same settings share the folder
+    (their jobs write the same files); one of other settings while it is held is refused
+    (exit 2, one line naming what differs and the pids).  A flock on the folder itself
+    makes the check and the join one step.  unlock(root, fd) releases it."""
+    mine = json.loads(json.dumps({k: v for k, v in settings.items() if k not in NEUTRAL}))
+    os.makedirs(root, exist_ok=True)
+    guard = os.open(root, os.O_RDONLY)
+    try:
+        fcntl.flock(guard, fcntl.LOCK_EX)
+        fd = os.open(os.path.join(root, LOCK), os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            held = {"settings": mine, "pids": []}            # nobody holds it: ours now
+        except BlockingIOError:
+            held = _lock_content(fd)
+            if held.get("settings") != mine:
+                os.close(fd)
+                theirs = held.get("settings")
+                what = ("; ".join(_differences(theirs, mine)) if isinstance(theirs, dict)
+                        else "settings unknown")
+                pids = _alive(held.get("pids", []))
+                who = (f"pid{'s' * (len(pids) > 1)} {', '.join(map(str, pids))}" if pids else "pid unknown")
+                fail(f"--out {shown(os.path.dirname(root))}: another protocol ({who}) is using "
+                     f"{os.path.basename(root)}/ with other settings ({what}); wait for it to end or "
+                     "use another --out")
+        held["pids"] = _alive(held.get("pids", [])) + [os.getpid()]
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(held) + "\n").encode(), 0)
+        fcntl.flock(fd, fcntl.LOCK_SH)      # (from exclusive, or joining other shared holders)
+        return fd
+    finally:
+        fcntl.flock(guard, fcntl.LOCK_UN)
+        os.close(guard)
+
+
+def unlock(root, fd):
+    """Release lock(root, ...)'s hold `fd`, taking this process's pid out of the lock file."""
+    guard = os.open(root, os.O_RDONLY)
+    try:
+        fcntl.flock(guard, fcntl.LOCK_EX)
+        held = _lock_content(fd)
+        held["pids"] = [pid for pid in _alive(held.get("pids", [])) if pid != os.getpid()]
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(held) + "\n").encode(), 0)
+    finally:
+        os.close(fd)
+        fcntl.flock(guard, fcntl.LOCK_UN)
+        os.close(guard)
+
+
+def _lock_content(fd):
+    try:
+        held = json.loads(os.pread(fd, 1 << 20, 0).decode() or "{}")
+        return held if isinstance(held, dict) else {}
+    except ValueError:
+        return {}
+
+
+def _alive(pids):
+    """The pids of `pids` whose process still exists (signal 0 sends nothing)."""
+    out = []
+    for pid in pids:
+        if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            continue
+        except PermissionError:           # another user's: it exists
+            pass
+        out.append(pid)
+    return out
+
+
+def _differences(theirs, mine):
+    """'name: theirs -> mine' for every setting that differs ('default' where not given)."""
+    return [f"{k}: {theirs.get(k, 'default')} -> {mine.get(k, 'default')}"
+            for k in sorted(set(theirs) | set(mine)) if theirs.get(k) != mine.get(k)]
 
 
 def flags(settings):
@@ -41,8 +141,7 @@ def protocol_jobs(cfg, columns, root):
     every run (--universal-seed s): it does not depend on the environment change."""
     R = cfg.runs or (2 if cfg.quick else 10)
     S = cfg.seeds or (1 if cfg.quick else 3)
-    settings = dict(QUICK) if cfg.quick else {}
-    settings.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
+    settings = job_settings(cfg)
     jobs = []
     for column, methods in columns:
         case = column[:-5] if column.endswith("-disc") else column
@@ -178,8 +277,17 @@ def of_these_jobs(jobs, column_dir):
 
 
 def main(cfg, log):
-    """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report."""
+    """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report
+    (holding the lock on OUT/protocol meanwhile)."""
     root = protocol_root(cfg)
+    held = lock(root, job_settings(cfg))
+    try:
+        return _main(cfg, root, log)
+    finally:
+        unlock(root, held)
+
+
+def _main(cfg, root, log):
     if cfg.table == 5:
         return runtime(cfg, os.path.join(root, "table5"), log)
     if cfg.table:
@@ -202,16 +310,14 @@ def main(cfg, log):
     else:
         text = tables.markdown([dirs[tag(cfg)]], keep[tag(cfg)])
         path = os.path.join(root, f"case{tag(cfg)}.md")
-    with open(path, "w") as fh:
-        fh.write(text + "\n")
+    store.write_text(path, text + "\n")
     print(text + f"\n\nsaved {path}")
 
 
 def runtime(cfg, root, log):
     """Table V: seconds of one Case I adaptation per IW-IES variant at 1, 2, ... workers
     (up to the cores present), one after another so the timings do not compete."""
-    given = dict(QUICK) if cfg.quick else {}
-    given.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
+    given = job_settings(cfg)
     for w in range(1, (os.cpu_count() or 1) + 1):
         for metric in ("ca", "n", "qu", "mix"):
             args = ["--case", "1", "--metric", metric, *(["--compare", "none"] if metric != "ca" else []), "--workers", str(w),
@@ -222,6 +328,5 @@ def runtime(cfg, root, log):
                 _, _, seconds = _protocol_job(args)
                 log(f"Table V: {METHOD_NAMES[metric]} at {w} workers: {seconds:.1f} s")
     text = "Table V (ours): adaptation seconds on Case I (speed-up over 1 worker)\n\n" + tables.runtime_table(root)
-    with open(os.path.join(root, "table5.md"), "w") as fh:
-        fh.write(text + "\n")
+    store.write_text(os.path.join(root, "table5.md"), text + "\n")
     print(text)

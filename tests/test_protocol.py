@@ -1,9 +1,19 @@
-"""protocol.scheduled: which job may start when (no real runs; a thread pool stands in)."""
+"""protocol.scheduled: which job may start when (no real runs; a thread pool stands in);
+protocol.lock: one protocol's settings per output folder."""
 import concurrent.futures
+import json
+import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 
+import pytest
+
 from reproduce import protocol
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _job(column, run, seed, baselines=True):
@@ -50,3 +60,40 @@ def test_one_at_a_time_runs_go_run_by_run_with_the_columns_in_order():
             _job("B", 2, 0, False), _job("B", 1, 0, False), _job("B", 0, 0, False)]
     order = list(protocol.scheduled(todo, None, "mp", 1, job=lambda a: a))
     assert order == [todo[2], todo[5], todo[1], todo[4], todo[0], todo[3]]
+
+
+# ---------------------------------------------------------------- one protocol per folder
+HOLD = ("import sys, time\nfrom reproduce import protocol\n"
+        "protocol.lock(sys.argv[1], {'generations': 8, 'start_method': 'fork'})\n"
+        "print('held', flush=True)\ntime.sleep(120)\n")
+
+
+def test_a_protocol_of_other_settings_on_the_same_folder_is_refused(tmp_path, capsys):
+    root = str(tmp_path / "protocol")
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, root], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        # the same settings share the folder (start_method changes no number)
+        fd = protocol.lock(root, {"generations": 8, "start_method": "spawn"})
+        assert json.load(open(os.path.join(root, protocol.LOCK)))["pids"] == [holder.pid, os.getpid()]
+        protocol.unlock(root, fd)
+        assert json.load(open(os.path.join(root, protocol.LOCK)))["pids"] == [holder.pid]
+        with pytest.raises(SystemExit) as stop:
+            protocol.lock(root, {"generations": 5, "horizon": 20})
+        err = capsys.readouterr().err
+        assert stop.value.code == 2 and err.count("\n") == 1
+        assert f"another protocol (pid {holder.pid}) is using protocol/ with other settings " \
+               "(generations: 8 -> 5; horizon: default -> 20)" in err
+        # run.py's protocol is refused before any work, in one line
+        p = subprocess.run([sys.executable, "run.py", "--runs", "1", "--case", "1", "--metric", "ca",
+                            "--generations", "5", "--out", str(tmp_path)], cwd=ROOT,
+                           capture_output=True, text=True, timeout=60)
+        assert p.returncode == 2 and p.stderr.count("\n") == 1 and "generations: 8 -> 5" in p.stderr, p.stderr
+        assert p.stdout == "" and not os.path.exists(os.path.join(root, "case1"))
+    finally:
+        holder.send_signal(signal.SIGKILL)               # killed: the kernel drops its lock
+        holder.wait()
+    fd = protocol.lock(root, {"generations": 5})         # no stale lock left
+    assert json.load(open(os.path.join(root, protocol.LOCK))) == {"settings": {"generations": 5},
+                                                                  "pids": [os.getpid()]}
+    protocol.unlock(root, fd)
