@@ -31,6 +31,8 @@ All times are wall-clock; ratios printed by one run are what holds on a loaded m
 """
 import argparse
 import functools
+import importlib.util
+import sys
 import time
 import types
 
@@ -39,6 +41,7 @@ import numpy as np
 from reproduce import cost
 import envs_nav
 import nes
+from machinery import config
 from machinery import pool
 from reproduce import tables
 import weights
@@ -330,11 +333,32 @@ def machine(repeats=3):
                       "outside the slowest worker's evaluation")
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def check(args):
+    """Every argument before any timing: one line naming the flag, exit 2."""
+    for name in ("generations", "rounds"):
+        if getattr(args, name) < 1:
+            config.fail(f"--{name} must be a positive integer, got {getattr(args, name)}")
+    if min(args.workers) < 1:
+        config.fail(f"--workers must be positive integers, got {' '.join(map(str, args.workers))}")
+    if args.ray and importlib.util.find_spec("ray") is None:
+        config.fail("--ray needs Ray: pip install -r requirements-ray.txt")
+    robots = [flag for flag, on in (("--robots", args.robots), ("--ray", args.ray), ("--shares", args.shares)) if on]
+    if robots and importlib.util.find_spec("mujoco") is None:
+        config.fail(f"{robots[0]} needs mujoco for the robots: pip install -r requirements.txt")
+
+
+def main(argv=None):
+    program = config.set_program("benchmark.py")
+    try:
+        run(sys.argv[1:] if argv is None else argv)
+    finally:
+        config.set_program(program)
+
+
+def run(argv):
+    parser = config.Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--generations", type=int, default=100)
-    parser.add_argument("--cases", type=int, nargs="*", default=[1, 2])
+    parser.add_argument("--cases", type=int, nargs="*", default=[1, 2], choices=[1, 2, 3])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--rounds", type=int, default=5,
                         help="interleaved rounds per timing (medians printed)")
@@ -344,10 +368,12 @@ def main():
                         help="noise-table cost, two-process slowdown, switch-interval A/B")
     parser.add_argument("--shares", action="store_true",
                         help="where rollout time goes: physics, env.step's rest, policy")
-    parser.add_argument("--ray", metavar="ROBOT", help="Ray's Pool against multiprocessing's on ROBOT")
+    parser.add_argument("--ray", metavar="ROBOT", choices=["swimmer", "hopper", "halfcheetah"],
+                        help="Ray's Pool against multiprocessing's on ROBOT")
     parser.add_argument("--protocol", action="store_true",
                         help="CPU-hours of the paper's whole protocol, from measured costs")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    check(args)
     if args.machine:
         machine()
     if args.shares:

@@ -25,6 +25,7 @@ import glob
 import json
 import os
 import re
+import sys
 import time
 from collections import defaultdict
 from datetime import datetime, timezone
@@ -33,6 +34,7 @@ import numpy as np
 
 import envs_nav
 import nes
+from machinery import config
 from machinery import pool
 from reproduce import tables
 
@@ -242,16 +244,43 @@ def measured(root=ROOT):
         print(f"| {column} | {secs / 3600:.2f} | {adapt / 3600:.2f} | {n} |")
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def parse(argv):
+    """The arguments, each checked before any work (one line naming the flag, exit 2)."""
+    parser = config.Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--estimate", action="store_true", help="estimate from costs measured now")
-    parser.add_argument("--generations", type=int, default=20, help="--estimate: generations timed per case")
-    parser.add_argument("--root", default=ROOT, help="the protocol's results (run.py --out OUT: OUT/protocol)")
-    args = parser.parse_args()
+    parser.add_argument("--generations", type=int, default=None,
+                        help="--estimate: generations timed per case (default: 20)")
+    parser.add_argument("--root", default=None, help="the protocol's results, measured (run.py --out "
+                        f"OUT: OUT/protocol; default: {ROOT})")
+    args = parser.parse_args(argv)
     if args.estimate:
-        estimate(args.generations)
-    else:
-        measured(args.root)
+        if args.root is not None:
+            config.fail("--root applies only to the measured cost, not --estimate")
+        if args.generations is None:
+            args.generations = 20
+        if args.generations < 1:
+            config.fail(f"--generations must be a positive integer, got {args.generations}")
+        return args
+    if args.generations is not None:
+        config.fail("--generations applies only with --estimate")
+    args.root = ROOT if args.root is None else args.root
+    if not os.path.isdir(args.root):
+        config.fail(f"--root {args.root}: no such directory")
+    if not glob.glob(os.path.join(args.root, "table*.log")):
+        config.fail(f"--root {args.root}: no protocol log (table*.log) there to measure")
+    return args
+
+
+def main(argv=None):
+    program = config.set_program("cost.py")
+    try:
+        args = parse(sys.argv[1:] if argv is None else argv)
+        if args.estimate:
+            estimate(args.generations)
+        else:
+            measured(args.root)
+    finally:
+        config.set_program(program)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,8 @@
 """benchmark.py's bookkeeping (no timings: those are the benchmark's to print)."""
+import importlib.util
+
 import numpy as np
+import pytest
 
 from reproduce import benchmark
 
@@ -28,3 +31,14 @@ def test_timed_module_times_one_function_and_passes_the_rest_through():
     before = clock.seconds
     stand_in.cos(0.0)
     assert clock.seconds == before
+
+
+def test_bad_arguments_are_one_line_before_any_timing(capsys):
+    cases = [(["--rounds", "0"], "--rounds must be a positive integer, got 0"),
+             (["--workers", "2", "0"], "--workers must be positive integers, got 2 0")]
+    if importlib.util.find_spec("ray") is None:
+        cases.append((["--ray", "halfcheetah"], "--ray needs Ray: pip install -r requirements-ray.txt"))
+    for argv, says in cases:
+        with pytest.raises(SystemExit) as stop:
+            benchmark.main(argv)
+        assert stop.value.code == 2 and capsys.readouterr().err == f"benchmark.py: error: {says}\n"

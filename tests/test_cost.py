@@ -1,6 +1,8 @@
 """cost.py's measured cost: sums of the protocol's own log lines and results files."""
 import json
 
+import pytest
+
 from reproduce import cost
 
 
@@ -32,3 +34,14 @@ def test_protocol_cost_formulas():
     assert cost.method_cpu_seconds("mix", P, G, 1.0, 0.0, 0.0, changes=10) == 10 * (P + G)
     # Hist: the universal policy and each change, every one of m + 1 episodes the LSTM
     assert cost.method_cpu_seconds("hist", P, G, 0.0, 0.0, 1.0, changes=2) == 3 * G * (pop + 1)
+
+
+
+def test_bad_arguments_are_one_line_before_any_measurement(tmp_path, capsys):
+    for argv, says in [(["--estimate", "--generations", "-5"], "--generations must be a positive integer, got -5"),
+                       (["--generations", "5"], "--generations applies only with --estimate"),
+                       (["--root", str(tmp_path / "none")], f"--root {tmp_path / 'none'}: no such directory"),
+                       (["--root", str(tmp_path)], f"--root {tmp_path}: no protocol log (table*.log) there to measure")]:
+        with pytest.raises(SystemExit) as stop:
+            cost.main(argv)
+        assert stop.value.code == 2 and capsys.readouterr().err == f"cost.py: error: {says}\n"
