@@ -12,3 +12,9 @@ def smoothed_gradient_cubic(theta, sigma):
     """For f(x) = x**3 in one dimension: the exact expectation of the eq. (8) estimate,
     (1 / sigma) E[f(theta + sigma eps) eps], eps ~ N(0, 1), in closed form."""
     raise NotImplementedError
+
+
+def es_gradient_antithetic(f, theta, sigma, m, rng):
+    """The follow-up: eq. (8) with m instances (m even) drawn as m / 2 antithetic pairs,
+    eps_j and -eps_j; the same arguments and result as es_gradient."""
+    raise NotImplementedError

@@ -2,7 +2,9 @@
 
 Three instances as in the paper's Fig. 1(b): N = (0.1, 0.5, 0.6), Qu = (-40, -50, -90);
 temperatures rho_N = 0.1, rho_Qu = 10, and rho = 10 in eq. (18).  Predict first, then
-compute with weights.py.
+check: the checker keeps your first complete predictions in exercises/ex4_predictions.json
+(they are what is graded) and only then says which answers are wrong.  Then compute
+with weights.py.
 """
 # The index (0, 1 or 2) of the instance with the largest weight under eq. (15) "novelty",
 # eq. (17) "quality", eq. (18) as printed "literal", and the authors' "product" rule.

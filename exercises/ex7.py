@@ -7,8 +7,11 @@ import envs_nav
 
 
 class UWallNav(envs_nav.NavEnv):
-    """Start (0, -0.5), goal (0, 0.5); task (cx, cy): a three-sided wall on the sides of
-    the rectangle [cx - 0.3, cx + 0.3] x [cy - 0.2, cy + 0.2], open towards the start."""
+    """Start (0, -0.5), goal (0, 0.5); task (cx, cy): a wall on three sides of the
+    rectangle [cx - 0.3, cx + 0.3] x [cy - 0.2, cy + 0.2], its left, right and top sides,
+    open at the bottom (towards the start).  Each of the three pieces is at most 0.05
+    thick and lies within 0.05 of its side (inside the rectangle, outside it or across its
+    edge); the side pieces run the full height and the corners are closed."""
 
     def original_task(self, rng):
         raise NotImplementedError

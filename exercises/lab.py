@@ -1,4 +1,4 @@
-"""Experiments of EXERCISES.md 5-7, run with your answer (or --reference):
+"""Experiments of EXERCISES.md 5-7, run with your answer in exercises/exN.py:
 
     python -m exercises.lab final-position            # ex. 5: Case II, IW-IES-N, eq. (20) vs final position
     python -m exercises.lab switch-off --ks 0 20 200  # ex. 6: Case I, IW-IES-Mix, weights off after k
@@ -76,11 +76,11 @@ LABS = {"final-position": (final_position, 5, "2"), "switch-off": (switch_off, 6
         "uwall": (uwall, 7, "2")}
 
 
-def main(argv=None):
+def main(argv=None, answers="exercises"):
+    """The command line; `answers` is the package whose exN modules hold the answers."""
     parser = argparse.ArgumentParser(description=__doc__, allow_abbrev=False,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("lab", choices=list(LABS))
-    parser.add_argument("--reference", action="store_true", help="use exercises/reference.py")
     parser.add_argument("--save", default="runs/lab", help="directory of the maps")
     parser.add_argument("--ks", nargs="+", type=int, default=[0, 10, 25, 50, 100, 200])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
@@ -88,7 +88,7 @@ def main(argv=None):
     parser.add_argument("--metrics", nargs="+", default=["ca", "n", "qu", "mix"], help="uwall's metrics")
     args, rest = parser.parse_known_args(argv)
     fn, n, case = LABS[args.lab]
-    ans = importlib.import_module("exercises.reference" if args.reference else f"exercises.ex{n}")
+    ans = importlib.import_module(f"{answers}.ex{n}")
     cfg = config.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
     fn(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
     return 0
