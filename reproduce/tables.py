@@ -40,6 +40,7 @@ import sys
 
 import numpy as np
 
+import envs_nav
 from machinery import store
 from machinery.experiment import saved_settings
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
@@ -205,9 +206,12 @@ def case_key(r):
 
 
 def escape_level(r):
-    """Case II's escape level for the episode length of results file r (ESCAPED at the
-    paper's horizon of 100)."""
-    return ESCAPED * saved_settings(r).get("horizon", 100) / 100
+    """Case II's escape level for the episode length of results file r
+    (envs_nav.escape_level: -0.5 H, ESCAPED = -50 at the paper's horizon of 100)."""
+    try:
+        return envs_nav.escape_level(saved_settings(r).get("horizon", 100))
+    except ValueError as exc:            # a horizon too short to escape in: say so, count nothing
+        raise Refused(f"a Case II file of {r['metric']}, seed {r['seed']}: {exc}")
 
 
 def escapes(results, method, level=None):
