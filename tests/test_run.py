@@ -235,6 +235,8 @@ def test_every_command_in_the_docs_exists_and_answers_help():
              ["README.md", "EXERCISES.md", *glob.glob("docs/*.md", root_dir=ROOT)]]
     found = set(re.findall(r"python3? (-m [A-Za-z_][\w.]*|[\w/]+\.py)|bash ([\w/.]+\.sh)", "\n".join(texts)))
     modules = sorted({m[3:] for m, _ in found if m.startswith("-m ")} - {"pytest"})
+    if not os.path.isdir(os.path.join(ROOT, "solutions")):      # a teacher deleted the answers
+        modules = [m for m in modules if not m.startswith("solutions.")]
     scripts = sorted({s for _, s in found if s} | {m for m, _ in found if m.endswith(".py")})
     assert "reproduce.tables" in modules and "exercises.check" in modules and "run.py" in scripts
     missing = [s for s in scripts if not os.path.isfile(os.path.join(ROOT, s))]
