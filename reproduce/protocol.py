@@ -299,14 +299,16 @@ def _main(cfg, root, log):
     jobs = run_protocol(cfg, columns, root, log)
     dirs = {t: os.path.join(root, f"case{t}") for t, _ in columns}
     keep = {t: of_these_jobs(jobs, d) for t, d in dirs.items()}
+    size = ("" if not (cfg.runs or cfg.seeds) else                  # not the default size: its own name
+            f"-{cfg.runs or (2 if cfg.quick else 10)}x{cfg.seeds or (1 if cfg.quick else 3)}")
     if cfg.figure:
-        path = os.path.join(root, f"figure{cfg.figure}.png")
+        path = os.path.join(root, f"figure{cfg.figure}{size}.png")
         tables.paper_figure(cfg.figure, dirs, path, keep)
         print(f"saved {path}")
         return
     if cfg.table:
         text = f"Table {cfg.table} (ours beside the paper's)\n\n" + tables.paper_table(cfg.table, dirs, keep)
-        path = os.path.join(root, f"table{cfg.table}.md")
+        path = os.path.join(root, f"table{cfg.table}{size}.md")
     else:
         text = tables.markdown([dirs[tag(cfg)]], keep[tag(cfg)])
         path = os.path.join(root, f"case{tag(cfg)}.md")

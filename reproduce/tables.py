@@ -175,28 +175,35 @@ def first_above(returns, level):
     return next((g + 1 for g, r in enumerate(returns) if r is not None and r > level), None)
 
 
-def runs(directories, level=ESCAPED):
-    """One line per results file, then one per (case, metric): see the module docstring."""
-    lines = [f"| file | first | average | final | first gen > {level:g} | novelty range | largest weight |",
+def runs(directories, level=None):
+    """One line per results file, then one per (case, metric): see the module docstring.
+    level: the level to pass (default: Case II's escape level -0.5 H of each file's horizon,
+    escape_level)."""
+    name = "-0.5 H" if level is None else f"{level:g}"
+    lines = [f"| file | first | average | final | first gen > {name} | novelty range | largest weight |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     summary = {}
+
+    def num(x):
+        return "diverged" if x is None else f"{x:.2f}"
     for d in directories:
         for r, path in load_with_paths(d):
             rets, p = r["returns"], r.get("population")     # older files have no population
-            g = first_above(rets, level)
+            g = first_above(rets, escape_level(r) if level is None else level)
             spread = (f"{np.median(np.subtract(p['novelty_max'][:50], p['novelty_min'][:50])):.3f} | "
                       f"{np.median(p['max_weight'][:50]):.2f}") if p else "- | -"
-            lines.append(f"| {os.path.relpath(path, d)} | {rets[0]:.2f} | {r['average_return']:.2f} | "
-                         f"{r['final_return']:.2f} | {g or '-'} | {spread} |")
+            lines.append(f"| {os.path.relpath(path, d)} | {num(rets[0])} | {num(r['average_return'])} | "
+                         f"{num(r['final_return'])} | {g or '-'} | {spread} |")
             summary.setdefault((d, case_key(r), r["metric"]), []).append((rets[0], r["final_return"], g))
-    lines += ["", f"| results | method | runs | first | final | runs above {level:g} | median first gen above |",
+    lines += ["", f"| results | method | runs | first | final | runs above {name} | median first gen above |",
               "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
     order = list(METHOD_NAMES)
     for (d, case, metric), xs in sorted(summary.items(), key=lambda kv: (kv[0][:2], order.index(kv[0][2]))):
         first, final, gens = zip(*xs)
         hit = [g for g in gens if g]
-        lines.append(f"| {d} | {METHOD_NAMES[metric]} | {len(xs)} | {np.mean(first):.2f} | "
-                     f"{np.mean(final):.2f} | {len(hit)} | {np.median(hit) if hit else '-'} |")
+        mean = lambda v: num(float(np.mean(v)) if all(x is not None for x in v) else None)  # noqa: E731
+        lines.append(f"| {d} | {METHOD_NAMES[metric]} | {len(xs)} | {mean(first)} | "
+                     f"{mean(final)} | {len(hit)} | {np.median(hit) if hit else '-'} |")
     return "\n".join(lines)
 
 
@@ -518,10 +525,8 @@ def paper_figure(n, where, path, keep=None, changes=None, seeds=None):
             ax.text(0.5, 0.5, "no results yet", ha="center", va="center", transform=ax.transAxes)
     fig.suptitle(f"Fig. {n} (ours): mean over environment changes, 95% bootstrap band", fontsize=10)
     fig.tight_layout()
-    tmp = f"{path}.tmp{os.getpid()}.png"
-    fig.savefig(tmp, dpi=110)
+    store.save_figure(fig, path, dpi=110)
     plt.close(fig)
-    os.replace(tmp, path)
     return len(panels)
 
 
@@ -635,7 +640,7 @@ def main(argv=None):
             for d in a.args:
                 if not os.path.isdir(d):
                     p.error(f"{d} is not a directory")
-            text = runs(a.args, a.above if a.above is not None else ESCAPED) if a.runs else markdown(a.args, **sel)
+            text = runs(a.args, a.above) if a.runs else markdown(a.args, **sel)
             print(text)
     except Refused as exc:
         print(f"{p.prog}: refused: {exc}", file=sys.stderr)

@@ -247,3 +247,12 @@ def test_every_command_in_the_docs_exists_and_answers_help():
     failed = {m: p.communicate(timeout=120)[1][-300:] for m, p in procs.items()}
     failed = {m: err for m, err in failed.items() if procs[m].returncode != 0}
     assert not failed, failed
+
+
+def test_a_protocol_of_another_size_names_its_table_by_it(tmp_path):
+    """--runs/--seeds other than the table's own: the table file says R x S, so the paper-size
+    table beside it is not overwritten."""
+    p = cli("--table", "4", "--quick", "--runs", "1", "--workers", "1", "--out", str(tmp_path), timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert os.path.exists(tmp_path / "quick" / "table4-1x1.md")
+    assert not os.path.exists(tmp_path / "quick" / "table4.md")

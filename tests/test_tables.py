@@ -233,3 +233,15 @@ def test_the_committed_verdicts_are_what_claims_prints():
     assert not re.findall(r"reproduces|matches the paper|\bholds\b|\bbeats\b", outside)
     block = verdicts.block()
     assert "Development set" in block and "Held-out set" in block and "- HELD: " in block
+
+
+def test_runs_lists_a_diverged_file_without_a_traceback(tmp_path):
+    _result(tmp_path, "ca", 0, 0, [-3.0, -2.0])
+    with open(tmp_path / "case1_ca_change1_seed0.json") as fh:
+        r = json.load(fh)
+    r.update(returns=[-3.0, None], average_return=None, final_return=None)     # as run.py writes a diverged run
+    with open(tmp_path / "case1_ca_change1_seed0.json", "w") as fh:
+        json.dump(r, fh)
+    lines = tables.runs([str(tmp_path)]).splitlines()
+    assert lines[2] == "| case1_ca_change1_seed0.json | -3.00 | diverged | diverged | 1 | - | - |"
+    assert lines[-1].endswith("| CA | 1 | -3.00 | diverged | 1 | 1.0 |")
