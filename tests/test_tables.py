@@ -245,3 +245,30 @@ def test_runs_lists_a_diverged_file_without_a_traceback(tmp_path):
     lines = tables.runs([str(tmp_path)]).splitlines()
     assert lines[2] == "| case1_ca_change1_seed0.json | -3.00 | diverged | diverged | 1 | - | - |"
     assert lines[-1].endswith("| CA | 1 | -3.00 | diverged | 1 | 1.0 |")
+
+
+@pytest.mark.parametrize("command, argv, says", [
+    ("tables", ["--table", "9"], "invalid choice: 9"),
+    ("tables", ["--table", "4", "{d}"], "is not TAG=DIR"),
+    ("tables", ["--figure", "5"], "needs OUT.png first"),
+    ("tables", ["--paired", "{d}", "mix"], "'mix' is not A:B"),
+    ("tables", ["--paired", "{d}", "mix:bogus"], "'bogus' is not a method"),
+    ("tables", ["/nonexistent"], "/nonexistent is not a directory"),
+    ("tables", ["--changes", "9-2", "{d}"], "need 0 <= A <= B"),
+    ("tables", ["--runs", "--changes", "0-9", "{d}"], "do not apply with --runs"),
+    ("claims", ["{d}"], "is not TAG=DIR"),
+    ("claims", ["table5=/missing", "1={d}"], "/missing is not a directory"),
+    ("claims", ["1=/nonexistent"], "/nonexistent is not a directory"),
+    ("claims", ["--table", "4", "1={d}"], "takes only --changes"),
+])
+def test_analysis_commands_check_their_arguments_first(command, argv, says, tmp_path, capsys):
+    module = {"tables": tables, "claims": claims}[command]
+    with pytest.raises(SystemExit) as stop:
+        module.main([a.format(d=tmp_path) for a in argv])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and says in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_an_empty_set_is_an_error_not_an_empty_table(tmp_path, capsys):
+    assert tables.main([str(tmp_path)]) == 2
+    assert "no results files" in capsys.readouterr().err
