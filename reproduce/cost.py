@@ -187,7 +187,7 @@ JOB = re.compile(r"^(\S+Z )?\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\
 
 
 def stamp(line):
-    return datetime.strptime(line.split(", ")[-1].strip(), "%Y-%m-%dT%H:%M:%SZ")
+    return datetime.strptime(line.split()[-1], "%Y-%m-%dT%H:%M:%SZ")     # the line's last word
 
 
 def from_log(path):
@@ -195,11 +195,11 @@ def from_log(path):
     jobs, wall, start, last = defaultdict(dict), 0.0, None, None
     mtime = datetime.fromtimestamp(os.path.getmtime(path), timezone.utc).replace(tzinfo=None)
     for line in open(path):
-        if line.startswith("== Table") and "ended" not in line:
+        if line.startswith("== ") and "ended" not in line:     # a segment starts (== Table 4, == selection: ...)
             if start is not None and last is not None:
                 wall += (last - start).total_seconds()
             start, last = stamp(line), None
-        elif line.startswith("== Table"):
+        elif line.startswith("== "):
             last = stamp(line)
         else:
             m = JOB.match(line.strip())
@@ -224,12 +224,19 @@ def adaptation_seconds(root, column):
     return total, n
 
 
+def logs(root):
+    """The protocol's logs: table*.log, then the other sets' (selection.log, heldout*.log)."""
+    tables_ = sorted(glob.glob(os.path.join(root, "table*.log")))
+    return tables_ + sorted(set(glob.glob(os.path.join(root, "*.log"))) - set(tables_))
+
+
 def measured(root=ROOT):
     print("| table | column | jobs | job-hours | per (run, seed) | wall-clock h (table) |")
     print("| --- | --- | ---: | ---: | ---: | ---: |")
     per_column = defaultdict(float)
-    for log in sorted(glob.glob(os.path.join(root, "table*.log"))):
-        table = os.path.basename(log)[5:-4]
+    for log in logs(root):
+        name = os.path.basename(log)[:-4]
+        table = name[5:] if name.startswith("table") else name       # selection, heldout4, ...
         jobs, wall = from_log(log)
         for i, (column, done) in enumerate(sorted(jobs.items())):
             secs = sum(done.values())
