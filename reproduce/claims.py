@@ -184,7 +184,7 @@ def agreement(res):
 def main(argv=None):
     p = tables.parser(PROG)
     p.description = __doc__
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)        # flags may come after the first directory
     if a.runs or a.paired or a.table or a.figure or a.above is not None or a.final:
         p.error("takes only --changes, --seeds and TAG=DIR arguments")
     allowed = sorted({t for cols, _ in tables.TABLES.values() for t in cols}) + ["table5"]

@@ -71,5 +71,10 @@ python -m reproduce.tables --figure 7 "$out/figure7.png" $dev $c3
 if [[ -d $p/caseswimmer && -d $p/casehopper && -d $p/casehalfcheetah ]]; then figures=$robots; else figures=$earlier; fi
 python -m reproduce.tables --figure 9 "$out/figure9.png" $dev $figures
 python -m reproduce.tables --figure 10 "$out/figure10.png" $dev $figures
+{
+  echo; echo "## Figures"; echo
+  echo "figure{3,4,5,7}.png: the development set (changes 0-9 x 3 seeds), 95% bootstrap bands over changes;"
+  echo "figure{9,10}.png: $([[ $figures == "$robots" ]] && echo "Table VII at the paper's velocities" || echo "the earlier robots set (the authors' velocity distribution, 10 x 1), until Table VII at the paper's velocities is run")."
+} >> "$out/tables.md"
 python -m reproduce.verdicts --write
 echo "wrote $out/tables.md, $out/figure{3,4,5,7,9,10}.png and the verdict blocks of README.md and docs/report.md"

@@ -616,7 +616,7 @@ def tagged(p, args, allowed):
 
 def main(argv=None):
     p = parser()
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)        # flags may come after the first directory
     if a.above is not None and not a.runs:
         p.error("--above applies only with --runs")
     if a.final and not a.paired:
