@@ -1,1 +1,1 @@
-"""Classroom exercises for EXERCISES.md: stubs exN.py, checkers in check.py, lab.py runs."""
+"""Classroom exercises for EXERCISES.md: stubs exN.py, checkers in checks.py run by check.py, lab.py runs."""

@@ -1,6 +1,6 @@
 """The teacher's check of the reference answers: `python -m solutions.check [N ...]`.
 
-Runs exercises/check.py's checkers, each in a child process as for a student, on
+Runs exercises/checks.py's checkers, each in a child process as for a student, on
 solutions/exN.py (every exercise when no N is given).  Exercise 4's first predictions
 are kept in a temporary folder, so nothing is written here.  Exit status 0 when every
 answer is right, 1 otherwise, 2 for bad arguments.
@@ -10,7 +10,7 @@ import os
 import sys
 import tempfile
 
-from exercises import check
+from exercises import check, checks
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -23,12 +23,12 @@ def main(argv=None):
     parser.add_argument("--timeout", type=float, default=check.TIMEOUT, metavar="SECONDS",
                         help=f"time limit per exercise (default: {check.TIMEOUT:g})")
     args = parser.parse_args(argv)
-    unknown = sorted(set(args.exercises) - set(check.CHECKS))
+    unknown = sorted(set(args.exercises) - set(checks.CHECKS))
     if unknown:
-        parser.error(f"no exercise {unknown[0]}: choose from 1 to {max(check.CHECKS)}")
+        parser.error(f"no exercise {unknown[0]}: choose from 1 to {max(checks.CHECKS)}")
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
-        for n in args.exercises or sorted(check.CHECKS):
+        for n in args.exercises or sorted(checks.CHECKS):
             right, message = check.run(n, os.path.join(HERE, f"ex{n}.py"), args.timeout,
                                        os.path.join(tmp, check.RECORD))
             print(message, flush=True)

@@ -20,13 +20,13 @@ import pytest
 
 import envs_nav
 import weights
-from exercises import check, lab
+from exercises import check, checks, lab
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HAVE_SOLUTIONS = os.path.isfile(os.path.join(ROOT, "solutions", "__init__.py"))
 if HAVE_SOLUTIONS:
     from solutions import variants
-    SOL = {n: importlib.import_module(f"solutions.ex{n}") for n in check.CHECKS}
+    SOL = {n: importlib.import_module(f"solutions.ex{n}") for n in checks.CHECKS}
 needs_solutions = pytest.mark.skipif(not HAVE_SOLUTIONS, reason="solutions/ withheld by the teacher")
 
 
@@ -40,7 +40,7 @@ def answer(n, **names):
 
 # ---------------------------------------------------------------- the reference and right variants
 @needs_solutions
-@pytest.mark.parametrize("n", sorted(check.CHECKS))
+@pytest.mark.parametrize("n", sorted(checks.CHECKS))
 def test_reference_passes_every_checker(n, tmp_path):
     right, message = check.verdict(n, SOL[n], record=str(tmp_path / check.RECORD))
     assert right and message.startswith(f"exercise {n}: RIGHT: every check passed"), message
@@ -53,8 +53,8 @@ def test_exercise3_plain_and_antithetic_estimators_pass_on_every_stream(seed):
     as es_gradient, on 5 other sets of the checker's streams (100 were tried by hand: the
     worst mean error was a third of the limit)."""
     for est in (SOL[3].es_gradient, SOL[3].es_gradient_antithetic):
-        check.check_estimator(est, "es_gradient", seed, 10)
-    check.check_estimator(SOL[3].es_gradient_antithetic, "es_gradient_antithetic", seed, 20, mirrored=True)
+        checks.check_estimator(est, "es_gradient", seed, 10)
+    checks.check_estimator(SOL[3].es_gradient_antithetic, "es_gradient_antithetic", seed, 20, mirrored=True)
 
 
 @needs_solutions
@@ -257,7 +257,7 @@ STUBS = {1: dict(nav_distance=untouched, novelty_weights=untouched), 2: dict(ess
          7: dict(UWallNav=type("UWallNav", (envs_nav.NavEnv,), {}))}
 
 
-@pytest.mark.parametrize("n", sorted(check.CHECKS))
+@pytest.mark.parametrize("n", sorted(checks.CHECKS))
 def test_an_untouched_stub_is_not_done(n):
     right, message = check.verdict(n, types.SimpleNamespace(**STUBS[n]))
     assert not right and message.startswith(f"exercise {n}: NOT DONE YET: "), message
@@ -342,14 +342,15 @@ def test_bad_arguments_exit_2(tmp_path):
 @needs_solutions
 def test_a_solved_clone_without_solutions_passes_every_checker(tmp_path):
     """Every exercise solved as the reference does, solutions/ deleted: all RIGHT, exit 0."""
-    solved = {n: open(os.path.join(ROOT, "solutions", f"ex{n}.py")).read() for n in check.CHECKS}
+    solved = {n: open(os.path.join(ROOT, "solutions", f"ex{n}.py")).read() for n in checks.CHECKS}
     p = command(clone(tmp_path, solved), "all")
     assert p.returncode == 0 and p.stdout.count(": RIGHT: every check passed") == 7, p.stdout + p.stderr
 
 
 def test_students_files_do_not_point_to_the_solutions():
-    """check.py and lab.py (their help included) and EXERCISES.md name no answer key."""
-    texts = [open(os.path.join(ROOT, "exercises", f)).read() for f in ("check.py", "lab.py", "__init__.py")]
+    """check.py, checks.py and lab.py (their help included) and EXERCISES.md name no answer key."""
+    texts = [open(os.path.join(ROOT, "exercises", f)).read()
+             for f in ("check.py", "checks.py", "lab.py", "__init__.py")]
     texts.append(open(os.path.join(ROOT, "EXERCISES.md")).read())
     for text in texts:
         assert "solutions" not in text and "reference.py" not in text and "--reference" not in text
