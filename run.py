@@ -54,16 +54,16 @@ def print_table(cfg, table):
 def protocol_means(tag, methods):
     """{method: (mean, standard error over changes)} of the committed protocol's development
     set (changes 0-9 x 3 seeds) for this case, or {} where the clone has none."""
-    from reproduce import tables
+    from reproduce import resultset, stats
     d = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "protocol", f"case{tag}")
     if not os.path.isdir(d):
         return {}
     try:
-        rs = tables.load(d, changes=range(10), seeds=3)
-    except tables.Refused:
+        rs = resultset.load(d, changes=range(10), seeds=3)
+    except resultset.Refused:
         return {}
-    return {m: tables.mean_se(xs) for m in methods
-            if len(xs := tables.per_run(rs, m)[0]) == 10 and tables.seeds_per_change(rs, m) == "3"}
+    return {m: stats.mean_se(xs) for m in methods
+            if len(xs := stats.per_run(rs, m)[0]) == 10 and stats.seeds_per_change(rs, m) == "3"}
 
 
 class Console:

@@ -43,7 +43,6 @@ import envs_nav
 import nes
 from machinery import config
 from machinery import pool
-from reproduce import tables
 import weights
 
 AUTHORS_S_PER_GEN = {1: 0.60, 2: 0.40, 16: 0.35}  # their Case I numbers (docs/paper-notes.md)

@@ -21,7 +21,6 @@ TAG=DIR: a column's results directory, as tables.py takes them; table5: Table V'
 - Table V is the exception, named as such: one timing per cell has no standard error, so
   its claim is a stated threshold (10%).
 """
-import argparse
 import glob
 import os
 import sys
@@ -29,8 +28,10 @@ import sys
 import numpy as np
 
 from names import METHOD_NAMES, PAPER, ROBOTS, case_name
-from reproduce import tables
-from reproduce.tables import BASE, PAPER_VIEW, VIEW_NAMES, Refused
+from reproduce import resultset, stats, tables
+from reproduce.resultset import Refused
+from reproduce.stats import PAPER_VIEW
+from reproduce.tables import BASE, VIEW_NAMES
 
 PROG = "python -m reproduce.claims"
 VERDICT = {True: "HELD", False: "NOT HELD", None: "UNDECIDED"}
@@ -62,21 +63,21 @@ def combine(verdicts):
 
 def compare(results, a, b, key):
     """(verdict, text) of "a beats b": the paired difference over changes, decided."""
-    d, se, n = tables.paired_difference(results, a, b, key)
-    seeds = tables.seeds_per_change(results, a)
+    d, se, n = stats.paired_difference(results, a, b, key)
+    seeds = stats.seeds_per_change(results, a)
     return decide(d, se), f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f} ({n} changes x {seeds})"
 
 
 def escape_fraction(results, level=None):
     """A results-file key: 1 if its return ever passed Case II's escape level, else 0."""
     def key(r):
-        return float(tables.first_above(r["returns"], tables.escape_level(r) if level is None else level) is not None)
+        return float(stats.first_above(r["returns"], stats.escape_level(r) if level is None else level) is not None)
     return key
 
 
 def escape_counts(results, method, key):
     """(changes with an escape in some seed, changes, seeds that escaped, seeds)."""
-    changes, fractions = tables.by_change(results, method, key)
+    changes, fractions = stats.by_change(results, method, key)
     files = [r for r in results if r["metric"] == method]
     return sum(f > 0 for f in fractions), len(changes), int(sum(key(r) for r in files)), len(files)
 
@@ -94,12 +95,12 @@ class Claims:
 def judge(where, runtime=None, changes=None, seeds=None):
     """Every claim the results under `where` ({tag: directory}) can speak to, one line each,
     then the agreement of every cell with the paper's.  runtime: Table V's root."""
-    res = {tag: tables.load(d, changes=changes, seeds=seeds) for tag, d in where.items()}
+    res = {tag: resultset.load(d, changes=changes, seeds=seeds) for tag, d in where.items()}
     out = Claims()
     for tag, rs in res.items():                          # IW-IES-Mix best in every domain
         for view in views_of(tag, rs):
-            key = lambda r, v=view: tables.value(r, v)   # noqa: E731
-            means = {m: np.mean(x) for m in METHOD_NAMES if (x := tables.per_run(rs, m, key)[0])}
+            key = lambda r, v=view: stats.value(r, v)   # noqa: E731
+            means = {m: np.mean(x) for m in METHOD_NAMES if (x := stats.per_run(rs, m, key)[0])}
             if "mix" not in means or len(means) < 2:
                 continue
             rival = max((m for m in means if m != "mix"), key=means.get)
@@ -121,7 +122,7 @@ def judge(where, runtime=None, changes=None, seeds=None):
         if tag not in ("1", *ROBOTS):
             continue
         for view in views_of(tag, rs):
-            key = lambda r, v=view: tables.value(r, v)   # noqa: E731
+            key = lambda r, v=view: stats.value(r, v)   # noqa: E731
             if not all(any(r["metric"] == m for r in rs) for m in ("fs", "ca", "qu", "mix")):
                 continue
             parts = [compare(rs, a, b, key) for a, b in (("qu", "ca"), ("mix", "ca"), ("ca", "fs"))]
@@ -133,10 +134,10 @@ def judge(where, runtime=None, changes=None, seeds=None):
     if "1" in res and "1-disc" in res:                   # Table III: the lead grows with discrepancy
         leads = {}
         for tag in ("1", "1-disc"):
-            means = {m: np.mean(x) for m in BASE if (x := tables.per_run(res[tag], m)[0])}
+            means = {m: np.mean(x) for m in BASE if (x := stats.per_run(res[tag], m)[0])}
             if means and any(r["metric"] == "mix" for r in res[tag]):
                 best = max(means, key=means.get)
-                leads[tag] = (best, *tables.paired_difference(res[tag], "mix", best))
+                leads[tag] = (best, *stats.paired_difference(res[tag], "mix", best))
         if len(leads) == 2:
             (b0, d0, s0, n0), (b1, d1, s1, n1) = leads["1"], leads["1-disc"]
             growth, se = d1 - d0, float(np.hypot(s0, s1))     # two sets of changes: independent
@@ -146,7 +147,7 @@ def judge(where, runtime=None, changes=None, seeds=None):
     if runtime:
         secs = {}
         for d in sorted(glob.glob(os.path.join(runtime, "workers*"))):
-            for r in tables.load(d):
+            for r in resultset.load(d):
                 secs.setdefault(int(os.path.basename(d)[7:]), {})[r["metric"]] = r["seconds"]
         gaps = [abs(s[m] / s["ca"] - 1) for s in secs.values() for m in s if "ca" in s]
         if gaps:
@@ -163,13 +164,13 @@ def agreement(res):
              "standard errors over changes):"]
     for tag, rs in res.items():
         for view in views_of(tag, rs):
-            key = lambda r, v=view: tables.value(r, v)   # noqa: E731
+            key = lambda r, v=view: stats.value(r, v)   # noqa: E731
             agree, differ = [], []
             for m in METHOD_NAMES:
-                xs = tables.per_run(rs, m, key)[0]
+                xs = stats.per_run(rs, m, key)[0]
                 if m not in PAPER.get(tag, {}) or not xs:
                     continue
-                mean, se = tables.mean_se(xs)
+                mean, se = stats.mean_se(xs)
                 gap = mean - PAPER[tag][m]
                 if np.isfinite(se) and abs(gap) <= 2 * se:
                     agree.append(METHOD_NAMES[m])

@@ -10,7 +10,8 @@ import sys
 
 import numpy as np
 
-from reproduce import tables
+from names import METHOD_NAMES
+from reproduce import resultset, stats
 
 if {"-h", "--help"} & set(sys.argv[1:]) or len(sys.argv) > 3:
     print(__doc__)
@@ -19,9 +20,9 @@ for arg in sys.argv[1:]:
     if not os.path.isdir(arg):
         sys.exit(f"python -m reproduce.complex_novelty: error: {arg} is not a directory")
 d = sys.argv[1] if sys.argv[1:] else os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results", "protocol", "case3")
-rs = tables.load(d, changes=range(10))          # the development set: changes 0-9
+rs = resultset.load(d, changes=range(10))          # the development set: changes 0-9
 if sys.argv[2:]:
-    rs = [r for r in rs if r["metric"] != "n"] + [r for r in tables.load(sys.argv[2], changes=range(10)) if r["metric"] == "n"]
+    rs = [r for r in rs if r["metric"] != "n"] + [r for r in resultset.load(sys.argv[2], changes=range(10)) if r["metric"] == "n"]
 curve = {m: np.mean([r["returns"] for r in rs if r["metric"] == m], axis=0) for m in ("n", "ca", "mix", "so-cma")}
 low = int(np.argmin(curve["n"]))
 apart = np.flatnonzero(curve["n"] < curve["ca"] - 5)
@@ -29,9 +30,9 @@ print(f"-N's mean curve: lowest {curve['n'][low]:.1f} at generation {low} (CA th
       f"more than 5 below CA from generation {apart.min()} to {apart.max()}")
 for m in ("n", "ca"):
     dips = [min(r["returns"][30:170]) < -60 for r in rs if r["metric"] == m]
-    print(f"{tables.METHOD_NAMES[m]}: {sum(dips)} of {len(dips)} runs below -60 between generations 30 and 170")
+    print(f"{METHOD_NAMES[m]}: {sum(dips)} of {len(dips)} runs below -60 between generations 30 and 170")
 at = [0, 50, 100, 200, 300, len(curve["mix"]) - 1]
 print(f"-Mix passes SO-CMA at generation {int(np.argmax(curve['mix'] > curve['so-cma']))}; at generations {at}: "
       f"-Mix {np.round(curve['mix'][at], 1).tolist()}, SO-CMA {np.round(curve['so-cma'][at], 1).tolist()}")
-mix, so = (tables.per_run(rs, m)[0] for m in ("mix", "so-cma"))
+mix, so = (stats.per_run(rs, m)[0] for m in ("mix", "so-cma"))
 print(f"SO-CMA's average return above -Mix's on {sum(b > a for a, b in zip(mix, so))} of {len(mix)} changes")

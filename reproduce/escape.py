@@ -51,7 +51,7 @@ from envs_nav import escape_level
 from names import METHOD_NAMES, METRICS
 from reproduce import remedies
 from reproduce.remedies import REMEDIES, adapt, start_preactivation
-from reproduce.tables import first_above, wilson_interval
+from reproduce.stats import first_above, wilson_interval
 
 DEFAULT_HORIZON = config.Config.horizon          # run.py's episodes, and the escape study's
 
@@ -60,7 +60,7 @@ DEFAULT_HORIZON = config.Config.horizon          # run.py's episodes, and the es
 def escape_generation(returns, horizon=DEFAULT_HORIZON, level=None):
     """1-based generation of the first return above `level` (default: the escape level
     of episodes of `horizon` steps, envs_nav.escape_level), or None (never escaped):
-    tables.first_above, whose None entries (non-finite returns) never count."""
+    stats.first_above, whose None entries (non-finite returns) never count."""
     return first_above(returns, escape_level(horizon) if level is None else level)
 
 

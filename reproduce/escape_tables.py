@@ -8,7 +8,7 @@ import numpy as np
 
 from names import METHOD_NAMES
 from reproduce.remedies import COLLAPSED
-from reproduce.tables import wilson_interval
+from reproduce.stats import wilson_interval
 
 
 def map_table(directory, cells, methods):

@@ -16,7 +16,6 @@ metric, with nes.evolve's hook recording each generation.  Saves, per run:
 Every other flag is run.py's (--seed, --generations, --horizon, ...).
 """
 import argparse
-import json
 import os
 import sys
 

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from machinery import store
-from reproduce import tables
+from reproduce import resultset, tables
 from machinery.config import PASS_ON, fail, parse_config, protocol_root, shown
 from machinery.experiment import methods_of, missing, run, saved_settings, settings, tag
 from names import BASELINES, METHOD_NAMES, METRICS
@@ -272,7 +272,7 @@ def of_these_jobs(jobs, column_dir):
     directory made with its settings (not older runs or other settings left in it)."""
     mine = [parse_config(a) for a in jobs if value(a, "--out") == column_dir]
     runs = {(c.seed, c.env_seed) for c in mine}
-    return lambda r: ((r["seed"], tables.run_of(r)) in runs and bool(mine) and
+    return lambda r: ((r["seed"], resultset.run_of(r)) in runs and bool(mine) and
                       not store.differences(saved_settings(r), settings(mine[0], r["metric"]), ignore=SEEDS))
 
 

@@ -24,7 +24,7 @@ import numpy as np
 import nes
 import weights
 from envs_nav import escape_level
-from reproduce.tables import first_above
+from reproduce.stats import first_above
 
 
 # ---------------------------------------------------------------- the population's spread

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from names import METRICS, METHOD_NAMES, PAPER, case_name
-from reproduce import tables
+from reproduce import resultset, stats
 
 PROG = "python -m reproduce.selection"
 PICK = {"1": ("mix", 10), "2": ("n", 5), "3": ("mix", 10)}     # the authors' rows kept per table
@@ -26,11 +26,11 @@ PICK = {"1": ("mix", 10), "2": ("n", 5), "3": ("mix", 10)}     # the authors' ro
 
 def selection_table(tag, directory):
     """The lines of one set's table (see the module docstring)."""
-    rs = tables.load(directory, seeds=1)
+    rs = resultset.load(directory, seeds=1)
     if not rs:
-        raise tables.Refused(f"{directory}: no results files of seed 0")
+        raise resultset.Refused(f"{directory}: no results files of seed 0")
     gens = sorted({len(r["returns"]) for r in rs})
-    by = {m: dict(zip(*tables.by_change(rs, m))) for m in METRICS}
+    by = {m: dict(zip(*stats.by_change(rs, m))) for m in METRICS}
     common = sorted(set.intersection(*(set(v) for v in by.values() if v)))
     picker, k = PICK[tag]
     best = sorted(common, key=lambda c: -by[picker][c])[:k]
@@ -41,8 +41,8 @@ def selection_table(tag, directory):
     for m in METRICS:
         if not by[m]:
             continue
-        every = tables.mean_se([by[m][c] for c in common])
-        picked = tables.mean_se([by[m][c] for c in best])
+        every = stats.mean_se([by[m][c] for c in common])
+        picked = stats.mean_se([by[m][c] for c in best])
         lines.append(f"| {METHOD_NAMES[m]} | {every[0]:.2f} +- {every[1]:.2f} | {picked[0]:.2f} +- {picked[1]:.2f} "
                      f"| {PAPER[tag][m]:.2f} |")
     lines += ["", f"The {k} changes (env seeds): {', '.join(str(c[0]) for c in sorted(best))}."]
@@ -51,10 +51,10 @@ def selection_table(tag, directory):
                   "| method | changes escaped | Wilson 95% | first escape generation (median, range) |",
                   "| --- | ---: | ---: | ---: |"]
         for m in METRICS:
-            firsts = [tables.first_above(r["returns"], tables.escape_level(r)) for r in rs
-                      if r["metric"] == m and (tables.run_of(r), r.get("change", 1)) in common]
+            firsts = [stats.first_above(r["returns"], stats.escape_level(r)) for r in rs
+                      if r["metric"] == m and (resultset.run_of(r), r.get("change", 1)) in common]
             hit = [g for g in firsts if g]
-            lo, hi = tables.wilson_interval(len(hit), len(firsts))
+            lo, hi = stats.wilson_interval(len(hit), len(firsts))
             when = f"{np.median(hit):.0f} ({min(hit)}-{max(hit)})" if hit else "-"
             lines.append(f"| {METHOD_NAMES[m]} | {len(hit)}/{len(firsts)} | {lo:.2f}-{hi:.2f} | {when} |")
     return lines
@@ -76,7 +76,7 @@ def main(argv=None):
         out = []
         for tag, d in sets:
             out += selection_table(tag, d) + [""]
-    except tables.Refused as exc:
+    except resultset.Refused as exc:
         print(f"{PROG}: refused: {exc}", file=sys.stderr)
         return 2
     print("\n".join(out).rstrip())

@@ -13,7 +13,6 @@ Uses the theta* that `bash reproduce/run_locomotion.sh 0 2 authors` pre-trained 
 cached in results/locomotion/cache); a seed whose theta* is not cached is pre-trained
 (about 1 min).
 """
-import os
 import sys
 
 import mujoco

@@ -24,36 +24,36 @@ import sys
 
 import numpy as np
 
-from reproduce import tables
+from reproduce import resultset, stats
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS
 
 HERE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results")
 METHODS = list(BASELINES) + list(METRICS)
 
 
-kendall_tau = tables.kendall_tau
+kendall_tau = stats.kendall_tau
 
 
 def seed0_of_runs(runs):
     """keep(results file): seed 0 of the given runs (run r's seed 0 is `--seed r`)."""
-    return lambda r: tables.run_of(r) in runs and r["seed"] == tables.run_of(r)
+    return lambda r: resultset.run_of(r) in runs and r["seed"] == resultset.run_of(r)
 
 
 def seed0_files(directory, runs):
-    return tables.load(directory, seed0_of_runs(runs))
+    return resultset.load(directory, seed0_of_runs(runs))
 
 
 def per_run(results, key=lambda r: r["average_return"]):
     """{method: [key(results file) of run r, ...]} over the runs every method has (default
     key: the average return; the jump-start is r["returns"][0])."""
-    got = {m: {tables.run_of(r): key(r) for r in results if r["metric"] == m} for m in METHODS}
+    got = {m: {resultset.run_of(r): key(r) for r in results if r["metric"] == m} for m in METHODS}
     got = {m: v for m, v in got.items() if v}
     common = sorted(set.intersection(*(set(v) for v in got.values()))) if got else []
     return {m: [v[r] for r in common] for m, v in got.items()}
 
 
 def means(runs_of):
-    return {m: (*tables.mean_se(xs), len(xs)) for m, xs in runs_of.items()}
+    return {m: (*stats.mean_se(xs), len(xs)) for m, xs in runs_of.items()}
 
 
 def tau_band(runs_of, paper, n_boot=2000, seed=0):

@@ -62,9 +62,9 @@ def test_command_line_adapts_and_saves_results(tmp_path):
     assert ca["tasks"] == r["tasks"] and ca["returns"][0] == r["returns"][0]   # same theta* to start
     table = p.stdout[p.stdout.index("Average return"):]
     assert "CA " in table and "IW-IES-Qu" in table and "python run.py --table 4" in table
-    from reproduce import tables            # beside it, the committed protocol's mean of the same case
-    rs = tables.load(os.path.join(ROOT, "results", "protocol", "case1"), changes=range(10), seeds=3)
-    qu = "IW-IES-Qu %.2f +- %.2f" % tables.mean_se(tables.per_run(rs, "qu")[0])
+    from reproduce import resultset, stats            # beside it, the committed protocol's mean of the same case
+    rs = resultset.load(os.path.join(ROOT, "results", "protocol", "case1"), changes=range(10), seeds=3)
+    qu = "IW-IES-Qu %.2f +- %.2f" % stats.mean_se(stats.per_run(rs, "qu")[0])
     assert "Our protocol on the same case (10 changes x 3 seeds" in table and qu in table
 
 

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from reproduce import claims
-from reproduce import tables
+from reproduce import resultset, stats, tables
 
 
 def test_mean_and_standard_error_hand_computed():
-    mean, se = tables.mean_se([1.0, 2.0, 3.0, 6.0])       # sd = sqrt(14/3), se = sd / 2
+    mean, se = stats.mean_se([1.0, 2.0, 3.0, 6.0])       # sd = sqrt(14/3), se = sd / 2
     assert mean == 3.0 and se == pytest.approx(math.sqrt(14 / 3) / 2)
-    assert math.isnan(tables.mean_se([4.0])[1])
+    assert math.isnan(stats.mean_se([4.0])[1])
 
 
 def test_markdown_table_from_files(tmp_path):
@@ -37,12 +37,12 @@ def test_runs_lines_report_escape_and_population_spread(tmp_path):
 
 def test_bootstrap_band_hand_computed():
     # two curves: a resample's mean is 0, 1 or 2 with probabilities 1/4, 1/2, 1/4
-    mean, lo, hi = tables.bootstrap_band([[0.0, 5.0], [2.0, 5.0]], n_boot=4000)
+    mean, lo, hi = stats.bootstrap_band([[0.0, 5.0], [2.0, 5.0]], n_boot=4000)
     assert list(mean) == [1.0, 5.0] and list(lo) == [0.0, 5.0] and list(hi) == [2.0, 5.0]
     # many curves: the band is close to mean +- 1.96 sd / sqrt(n)
     rng = np.random.default_rng(0)
     x = rng.normal(3.0, 2.0, size=(400, 1))
-    mean, lo, hi = tables.bootstrap_band(x)
+    mean, lo, hi = stats.bootstrap_band(x)
     half = 1.96 * x.std(ddof=1) / np.sqrt(400)
     assert hi[0] - mean[0] == pytest.approx(half, rel=0.1) and mean[0] - lo[0] == pytest.approx(half, rel=0.1)
 
@@ -73,7 +73,7 @@ def test_paper_table_averages_seeds_then_runs_and_bolds_the_best(tmp_path):
     ca = [line for line in text.splitlines() if line.startswith("| CA |")][0]
     assert "-55.00 +- 0.00 (2x1)" in ca and "**" not in ca
     # adaptation metrics: the best final return is mix's -25, so the level is -27.5
-    metrics = tables.adaptation_metrics(tables.load(str(d)), ["mix", "ca"])
+    metrics = stats.adaptation_metrics(resultset.load(str(d)), ["mix", "ca"])
     assert metrics["mix"] == (-25.0, 1, -25.0) and metrics["ca"] == (-50.0, None, -60.0)
 
 
@@ -135,22 +135,22 @@ def test_a_result_set_never_mixes(tmp_path):
     (d / "copy").mkdir()
     _result(d / "copy", "ca", 0, 0, [-10.0, -10.0])
     os.symlink(".", d / "self")
-    assert len(tables.load(str(d))) == 3 and "(3x1)" in tables.markdown([str(d)])
+    assert len(resultset.load(str(d))) == 3 and "(3x1)" in tables.markdown([str(d)])
     _result(d / "copy", "ca", 0, 0, [-11.0, -10.0])
-    with pytest.raises(tables.Refused, match="same run .* other returns"):
-        tables.load(str(d))
+    with pytest.raises(resultset.Refused, match="same run .* other returns"):
+        resultset.load(str(d))
     _result(d / "copy", "ca", 5, 5, [-11.0, -10.0, -9.0])    # 3 generations, the others 2
     os.remove(d / "copy" / "case1_ca_change1_seed0.json")
-    with pytest.raises(tables.Refused, match=r"different settings \(generations: 2 vs 3\)"):
-        tables.load(str(d))
-    assert len(tables.load(str(d), changes=range(0, 3))) == 3            # the set of changes 0-2
+    with pytest.raises(resultset.Refused, match=r"different settings \(generations: 2 vs 3\)"):
+        resultset.load(str(d))
+    assert len(resultset.load(str(d), changes=range(0, 3))) == 3            # the set of changes 0-2
 
 
 def test_changes_and_seeds_pick_a_protocol_subset(tmp_path):
     for run in range(4):
         for s in range(3 if run < 2 else 1):             # runs 0-1 x 3 seeds, 2-3 x 1
             _result(tmp_path, "mix", run, run + 1000 * s, [-10.0 * (run + 1) - s, 0.0])
-    assert tables.seeds_per_change(tables.load(str(tmp_path)), "mix") == "1-3"
+    assert stats.seeds_per_change(resultset.load(str(tmp_path)), "mix") == "1-3"
     text = tables.markdown([str(tmp_path)], changes=range(0, 2))
     assert "(2x3)" in text
     text = tables.markdown([str(tmp_path)], seeds=1)
@@ -160,16 +160,16 @@ def test_changes_and_seeds_pick_a_protocol_subset(tmp_path):
 def test_escape_level_follows_the_horizon(tmp_path):
     _result(tmp_path, "ca", 0, 0, [-18.0, -17.6], case="2", horizon=20)   # stuck: below -0.5 x 20
     _result(tmp_path, "n", 0, 0, [-18.0, -8.0], case="2", horizon=20)
-    rs = tables.load(str(tmp_path))
-    assert tables.escapes(rs, "ca") == (0, 1) and tables.escapes(rs, "n") == (1, 1)
+    rs = resultset.load(str(tmp_path))
+    assert stats.escapes(rs, "ca") == (0, 1) and stats.escapes(rs, "n") == (1, 1)
 
 
 def test_the_paper_view_cuts_and_shifts_swimmer_only(tmp_path):
     _result(tmp_path, "ca", 0, 0, [10.0] * 100 + [70.0] * 100, case="swimmer")
     _result(tmp_path, "fs", 0, 0, [10.0] * 200, case="hopper")
-    sw, ho = sorted(tables.load(str(tmp_path)), key=lambda r: r["case"], reverse=True)
-    assert tables.value(sw) == 40.0 and tables.value(sw, "paper") == 10.0 - 50.0
-    assert tables.value(ho, "paper") == tables.value(ho) == 10.0
+    sw, ho = sorted(resultset.load(str(tmp_path)), key=lambda r: r["case"], reverse=True)
+    assert stats.value(sw) == 40.0 and stats.value(sw, "paper") == 10.0 - 50.0
+    assert stats.value(ho, "paper") == stats.value(ho) == 10.0
 
 
 def test_protocol_columns_cover_every_table_once():
@@ -272,3 +272,16 @@ def test_analysis_commands_check_their_arguments_first(command, argv, says, tmp_
 def test_an_empty_set_is_an_error_not_an_empty_table(tmp_path, capsys):
     assert tables.main([str(tmp_path)]) == 2
     assert "no results files" in capsys.readouterr().err
+
+
+def test_runtime_table_reads_each_worker_count_and_gives_the_speed_up(tmp_path):
+    for w, secs in ((1, 8.0), (2, 5.0)):                 # Table V's layout: ROOT/workers{w}/
+        d = tmp_path / f"workers{w}"
+        d.mkdir()
+        _result(d, "mix", 0, 0, [-10.0, -9.0])
+        path = d / "case1_mix_change1_seed0.json"
+        r = json.loads(path.read_text())
+        path.write_text(json.dumps(dict(r, seconds=secs)))
+    lines = tables.runtime_table(str(tmp_path)).splitlines()
+    assert lines[0] == "| workers | 1 | 2 |"
+    assert lines[2] == "| IW-IES-Mix | 8.00 | 5.00 (1.60x) |"
