@@ -61,11 +61,27 @@ def combine(verdicts):
     return False if False in verdicts else True if verdicts and all(verdicts) else None
 
 
+class Part:
+    """One decided comparison: its verdict, the evidence in full and in short, and its
+    distance from 0 in standard errors (z; -inf without a standard error)."""
+
+    def __init__(self, verdict, text, short, z):
+        self.verdict, self.text, self.short, self.z = verdict, text, short, z
+
+
 def compare(results, a, b, key):
-    """(verdict, text) of "a beats b": the paired difference over changes, decided."""
+    """The Part "a beats b": the paired difference over changes, decided."""
     d, se, n = stats.paired_difference(results, a, b, key)
     seeds = stats.seeds_per_change(results, a)
-    return decide(d, se), f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f} ({n} changes x {seeds})"
+    short = f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f}"
+    return Part(decide(d, se), f"{short} ({n} changes x {seeds})", short, d / se if np.isfinite(se) and se > 0 else
+                (float("inf") * np.sign(d) if se == 0 and d else float("-inf")))
+
+
+def weakest(parts):
+    """The part that decides a claim made of several: the one nearest to failing (the
+    lowest z): a NOT HELD part if there is one, else an UNDECIDED one, else the closest call."""
+    return min(parts, key=lambda part: part.z)
 
 
 def escape_fraction(results, level=None):
@@ -83,18 +99,28 @@ def escape_counts(results, method, key):
 
 
 class Claims:
-    """Collects the verdict lines."""
+    """Collects the verdicts: `lines` in full; `entries` (claim, verdict, short evidence)
+    and `cells` (column, agree, of) for a summary (verdicts.py's README table)."""
 
     def __init__(self):
-        self.lines = []
+        self.lines, self.entries, self.cells = [], [], []
 
-    def say(self, verdict, text):
-        self.lines.append(f"- {VERDICT[verdict]}: {text}")
+    def say(self, verdict, claim, evidence, short, tail=""):
+        self.lines.append(f"- {VERDICT[verdict]}: {claim} ({evidence}){tail}")
+        self.entries.append((claim, verdict, short))
+
+    def text(self):
+        return "\n".join(self.lines + [""] + agreement_lines(self.cells))
 
 
 def judge(where, runtime=None, changes=None, seeds=None):
     """Every claim the results under `where` ({tag: directory}) can speak to, one line each,
     then the agreement of every cell with the paper's.  runtime: Table V's root."""
+    return collect(where, runtime, changes, seeds).text()
+
+
+def collect(where, runtime=None, changes=None, seeds=None):
+    """The Claims of judge (which prints them)."""
     res = {tag: resultset.load(d, changes=changes, seeds=seeds) for tag, d in where.items()}
     out = Claims()
     for tag, rs in res.items():                          # IW-IES-Mix best in every domain
@@ -104,9 +130,9 @@ def judge(where, runtime=None, changes=None, seeds=None):
             if "mix" not in means or len(means) < 2:
                 continue
             rival = max((m for m in means if m != "mix"), key=means.get)
-            verdict, text = compare(rs, "mix", rival, key)
-            out.say(verdict, f"{case_name(tag)}{VIEW_NAMES[view]}: IW-IES-Mix has the best average return "
-                    f"(the best other is {METHOD_NAMES[rival]}; {text})")
+            part = compare(rs, "mix", rival, key)
+            out.say(part.verdict, f"{case_name(tag)}{VIEW_NAMES[view]}: IW-IES-Mix has the best average return",
+                    f"the best other is {METHOD_NAMES[rival]}; {part.text}", part.short)
     if "2" in res:                                       # Case II: the novelty variants escape
         rs, key = res["2"], escape_fraction(res["2"])
         have = [m for m in ("n", "mix", "ca", "qu", "fs") if any(r["metric"] == m for r in rs)]
@@ -115,9 +141,9 @@ def judge(where, runtime=None, changes=None, seeds=None):
             parts = [compare(rs, a, b, key) for a in novel for b in plain]
             counts = ", ".join("{} {}/{} changes ({}/{} seeds)".format(METHOD_NAMES[m], *escape_counts(rs, m, key))
                                for m in have)
-            out.say(combine(v for v, _ in parts), "Case 2: the novelty variants escape the square more often "
-                    "than CA, -Qu and FS (per change, the fraction of its seeds whose return passed the escape "
-                    f"level; {'; '.join(t for _, t in parts)}). Escaped: {counts}")
+            out.say(combine(x.verdict for x in parts), "Case 2: the novelty variants escape the square more "
+                    "often than CA, -Qu and FS", "per change, the fraction of its seeds whose return passed the "
+                    f"escape level; {'; '.join(x.text for x in parts)}", weakest(parts).short, f". Escaped: {counts}")
     for tag, rs in res.items():                          # Case I and the robots: Qu, Mix > CA > FS
         if tag not in ("1", *ROBOTS):
             continue
@@ -126,11 +152,11 @@ def judge(where, runtime=None, changes=None, seeds=None):
             if not all(any(r["metric"] == m for r in rs) for m in ("fs", "ca", "qu", "mix")):
                 continue
             parts = [compare(rs, a, b, key) for a, b in (("qu", "ca"), ("mix", "ca"), ("ca", "fs"))]
-            out.say(combine(v for v, _ in parts), f"{case_name(tag)}{VIEW_NAMES[view]}: -Qu and -Mix beat CA, "
-                    f"which beats FS ({'; '.join(t for _, t in parts)})")
-            verdict, text = compare(rs, "mix", "qu", key)
-            out.say(verdict, f"{case_name(tag)}{VIEW_NAMES[view]}: -Mix beats -Qu, by the paper's small margin "
-                    f"(paper {PAPER[tag]['mix'] - PAPER[tag]['qu']:+.2f}; ours {text})")
+            out.say(combine(x.verdict for x in parts), f"{case_name(tag)}{VIEW_NAMES[view]}: -Qu and -Mix beat CA, "
+                    "which beats FS", "; ".join(x.text for x in parts), weakest(parts).short)
+            part = compare(rs, "mix", "qu", key)
+            out.say(part.verdict, f"{case_name(tag)}{VIEW_NAMES[view]}: -Mix beats -Qu, by the paper's small margin",
+                    f"paper {PAPER[tag]['mix'] - PAPER[tag]['qu']:+.2f}; ours {part.text}", part.short)
     if "1" in res and "1-disc" in res:                   # Table III: the lead grows with discrepancy
         leads = {}
         for tag in ("1", "1-disc"):
@@ -142,8 +168,9 @@ def judge(where, runtime=None, changes=None, seeds=None):
             (b0, d0, s0, n0), (b1, d1, s1, n1) = leads["1"], leads["1-disc"]
             growth, se = d1 - d0, float(np.hypot(s0, s1))     # two sets of changes: independent
             out.say(decide(growth, se), "Table III: IW-IES-Mix's lead over the best baseline grows with "
-                    f"discrepancy (without: over {METHOD_NAMES[b0]} {d0:+.2f} +- {s0:.2f}, {n0} changes; with: over "
-                    f"{METHOD_NAMES[b1]} {d1:+.2f} +- {s1:.2f}, {n1} changes; growth {growth:+.2f} +- {se:.2f})")
+                    "discrepancy", f"without: over {METHOD_NAMES[b0]} {d0:+.2f} +- {s0:.2f}, {n0} changes; with: "
+                    f"over {METHOD_NAMES[b1]} {d1:+.2f} +- {s1:.2f}, {n1} changes; growth {growth:+.2f} +- {se:.2f}",
+                    f"growth {growth:+.2f} +- {se:.2f}")
     if runtime:
         secs = {}
         for d in sorted(glob.glob(os.path.join(runtime, "workers*"))):
@@ -152,16 +179,27 @@ def judge(where, runtime=None, changes=None, seeds=None):
         gaps = [abs(s[m] / s["ca"] - 1) for s in secs.values() for m in s if "ca" in s]
         if gaps:
             out.say(max(gaps) <= 0.1, "Table V (a stated threshold, not the rule: one timing per cell): "
-                    f"weighting costs no measurable runtime (largest difference from CA at the same worker "
-                    f"count {100 * max(gaps):.1f}%; held if <= 10%)")
-    return "\n".join(out.lines + [""] + agreement(res))
+                    "weighting costs no measurable runtime", f"largest difference from CA at the same worker "
+                    f"count {100 * max(gaps):.1f}%; held if <= 10%", f"largest gap {100 * max(gaps):.1f}% (<= 10%)")
+    out.cells = agreement(res)
+    return out
+
+
+def agreement_lines(cells):
+    """The lines of agreement's cells."""
+    lines = ["Cells against the paper (agrees: the paper's number lies within our mean +- two "
+             "standard errors over changes):"]
+    for column, agree, differ in cells:
+        lines.append(f"- {column}: {len(agree)} of {len(agree) + len(differ)} "
+                     f"agree ({', '.join(agree) or 'none'}); differ (ours - paper): {', '.join(differ) or 'none'}")
+    return lines
 
 
 def agreement(res):
-    """Per column and view: which cells agree with the paper's number (it lies within our
-    mean +- 2 standard errors over changes) and which differ, by how much."""
-    lines = ["Cells against the paper (agrees: the paper's number lies within our mean +- two "
-             "standard errors over changes):"]
+    """Per column and view: (column, the methods whose cell agrees with the paper's number
+    (it lies within our mean +- 2 standard errors over changes), 'method gap +- se' of those
+    that differ)."""
+    cells = []
     for tag, rs in res.items():
         for view in views_of(tag, rs):
             key = lambda r, v=view: stats.value(r, v)   # noqa: E731
@@ -177,12 +215,12 @@ def agreement(res):
                 else:
                     differ.append(f"{METHOD_NAMES[m]} {gap:+.2f} +- {se:.2f}")
             if agree or differ:
-                lines.append(f"- {case_name(tag)}{VIEW_NAMES[view]}: {len(agree)} of {len(agree) + len(differ)} "
-                             f"agree ({', '.join(agree) or 'none'}); differ (ours - paper): {', '.join(differ) or 'none'}")
-    return lines
+                cells.append((f"{case_name(tag)}{VIEW_NAMES[view]}", agree, differ))
+    return cells
 
 
-def main(argv=None):
+def parse(argv=None):
+    """(where, runtime, changes, seeds) of the command line; a bad one exits 2 in one line."""
     p = tables.parser(PROG)
     p.description = __doc__
     a = p.parse_intermixed_args(argv)        # flags may come after the first directory
@@ -193,8 +231,13 @@ def main(argv=None):
     runtime = where.pop("table5", None)
     if not where:
         p.error("give at least one results TAG=DIR besides table5")
+    return where, runtime, a.changes, a.seeds
+
+
+def main(argv=None):
+    args = parse(argv)
     try:
-        print(judge(where, runtime, a.changes, a.seeds))
+        print(judge(*args))
     except Refused as exc:
         print(f"{PROG}: refused: {exc}", file=sys.stderr)
         return 2

@@ -9,10 +9,10 @@ Each set is one claims.py command (SETS): the development set (changes 0-9 x 3 s
 runs every default and remedy was chosen on), the held-out set (changes 10-19 x 3 seeds:
 no default was chosen on them), the robots on the paper's velocities, and the robots on
 the authors' velocity distribution (10 x 1, the earlier set).  A set with no results files
-yet is named as such.
+yet is named as such.  docs/report.md gets every line claims.py prints (block); README.md
+a summary (summary): per group of sets one table, a row per claim, a column per set, each
+cell the verdict and the comparison that decides it.
 """
-import contextlib
-import io
 import os
 import sys
 
@@ -22,47 +22,90 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 P, A = "results/protocol", "results/locomotion/authors-10x1"
 NAV = [f"1={P}/case1", f"2={P}/case2", f"3={P}/case3"]
 ROBOTS = [f"{r}={P}/case{r}" for r in ("swimmer", "hopper", "halfcheetah")]
+# (title, the summary's group, its column there, claims.py's arguments)
 SETS = [
     ("Development set: changes 0-9 x 3 seeds (defaults and remedies were chosen on these runs)",
+     "navigation", "development (0-9 x 3)",
      ["--changes", "0-9", "--seeds", "3", *NAV, f"1-disc={P}/case1-disc", f"table5={P}/table5"]),
     ("Held-out set: changes 10-19 x 3 seeds (no default was chosen on them)",
-     ["--changes", "10-19", "--seeds", "3", *NAV]),
+     "navigation", "held-out (10-19 x 3)", ["--changes", "10-19", "--seeds", "3", *NAV]),
     ("The robots at the paper's velocities: changes 0-9 x 3 seeds (Table VII's set)",
-     ["--changes", "0-9", "--seeds", "3", *ROBOTS]),
+     "robots", "paper's velocities (0-9 x 3)", ["--changes", "0-9", "--seeds", "3", *ROBOTS]),
     ("The robots at the authors' velocity distribution: changes 0-9 x 1 seed (the earlier set)",
-     [f"{r}={A}/case{r}" for r in ("swimmer", "hopper", "halfcheetah")]),
+     "robots", "authors' distribution (0-9 x 1)", [f"{r}={A}/case{r}" for r in ("swimmer", "hopper", "halfcheetah")]),
 ]
+GROUPS = {"navigation": "Navigation: Cases I-III, Table III's discrepancy study, Table V",
+          "robots": "The robots: Table VII"}
 BEGIN = "<!-- verdicts: begin (written by `python -m reproduce.verdicts --write`; do not edit by hand) -->"
 END = "<!-- verdicts: end -->"
-FILES = ("README.md", "docs/report.md")
+NOT_RUN = "not run yet: no results directory"
+
+
+def collected(args):
+    """claims.Claims of one set, or None when none of its directories exists yet."""
+    present = [a for a in args if "=" in a and os.path.isdir(os.path.join(ROOT, a.split("=", 1)[1]))]
+    if not any(a.split("=", 1)[0] != "table5" for a in present):
+        return None
+    rest = [a for a in args if "=" not in a]
+    cwd = os.getcwd()
+    try:
+        os.chdir(ROOT)
+        return claims.collect(*claims.parse(rest + present))
+    except claims.Refused as exc:
+        raise SystemExit(f"python -m reproduce.claims {' '.join(args)}: refused: {exc}")
+    finally:
+        os.chdir(cwd)
 
 
 def claims_of(args):
     """claims.py's output for one set, or why there is none."""
-    present = [a for a in args if "=" in a and os.path.isdir(os.path.join(ROOT, a.split("=", 1)[1]))]
-    if not any(a.split("=", 1)[0] != "table5" for a in present):
-        return "- (not run yet: no results directory)"
-    rest = [a for a in args if "=" not in a]
-    out, err = io.StringIO(), io.StringIO()
-    cwd = os.getcwd()
-    try:
-        os.chdir(ROOT)
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            code = claims.main(rest + present)
-    finally:
-        os.chdir(cwd)
-    text = out.getvalue().strip()
-    if code != 0:
-        raise SystemExit(f"python -m reproduce.claims {' '.join(args)} failed: {err.getvalue().strip()}")
-    return text or "- (not run yet: no results files in this set)"
+    c = collected(args)
+    if c is None:
+        return f"- ({NOT_RUN})"
+    return c.text().strip() if c.lines else "- (not run yet: no results files in this set)"
+
+
+def command(args):
+    return f"`python -m reproduce.claims {' '.join(args)}`"
 
 
 def block():
-    """The whole generated block, markers included."""
+    """The whole generated block of docs/report.md, markers included."""
     parts = [BEGIN]
-    for title, args in SETS:
-        parts += ["", f"**{title}**: `python -m reproduce.claims {' '.join(args)}`", "", claims_of(args)]
+    for title, _, _, args in SETS:
+        parts += ["", f"**{title}**: {command(args)}", "", claims_of(args)]
     return "\n".join(parts + ["", END])
+
+
+def summary():
+    """README.md's block, markers included: per group of SETS a table, a row per claim
+    (then per column of cells, how many agree with the paper's), a column per set."""
+    parts = [BEGIN, "", "Each cell: the verdict, and the comparison that decides it (a difference over "
+             "changes +- its standard error; of a claim made of several, the one nearest to failing). "
+             "Every line in full, and every cell against the paper's: [docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
+    for group, heading in GROUPS.items():
+        sets = [(column, args, collected(args)) for _, g, column, args in SETS if g == group]
+        rows, cells = {}, {}
+        for column, _, c in sets:
+            for claim, verdict, short in c.entries if c else []:
+                rows.setdefault(claim, {})[column] = f"{claims.VERDICT[verdict]}: {short}"
+            for name, agree, differ in c.cells if c else []:
+                cells.setdefault(name, {})[column] = f"{len(agree)} of {len(agree) + len(differ)}"
+        parts += ["", f"**{heading}**", "", "| claim | " + " | ".join(col for col, _, _ in sets) + " |",
+                  "| --- |" + " --- |" * len(sets)]
+        for claim, row in rows.items():
+            parts.append(f"| {claim} | " + " | ".join(
+                row.get(col, "-") if c else NOT_RUN for col, _, c in sets) + " |")
+        for name, row in cells.items():
+            parts.append(f"| {name}: cells that agree with the paper's | " + " | ".join(
+                row.get(col, "-") if c else NOT_RUN for col, _, c in sets) + " |")
+        if not rows and not cells:
+            parts.append("| (no results yet) |" + f" {NOT_RUN} |" * len(sets))
+        parts += [""] + [f"- {col}: {command(args)}" for col, args, _ in sets]
+    return "\n".join(parts + ["", END])
+
+
+FILES = {"README.md": summary, "docs/report.md": block}
 
 
 def replaced(text, new):
@@ -79,12 +122,12 @@ def main(argv=None):
         print(__doc__ if argv in (["-h"], ["--help"]) else "python -m reproduce.verdicts: error: "
               "takes --write, --check or nothing", file=sys.stdout if argv in (["-h"], ["--help"]) else sys.stderr)
         return 0 if argv in (["-h"], ["--help"]) else 2
-    new = block()
     if not argv:
-        print(new)
+        print(block())
         return 0
     stale = []
-    for f in FILES:
+    for f, make in FILES.items():
+        new = make()
         path = os.path.join(ROOT, f)
         with open(path) as fh:
             text = fh.read()

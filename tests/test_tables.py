@@ -285,3 +285,20 @@ def test_runtime_table_reads_each_worker_count_and_gives_the_speed_up(tmp_path):
     lines = tables.runtime_table(str(tmp_path)).splitlines()
     assert lines[0] == "| workers | 1 | 2 |"
     assert lines[2] == "| IW-IES-Mix | 8.00 | 5.00 (1.60x) |"
+
+
+def test_a_claim_of_several_comparisons_is_summed_up_by_the_one_nearest_to_failing():
+    held, undecided, failed = (claims.Part(True, "", "a", 5.0), claims.Part(None, "", "b", 1.0),
+                               claims.Part(False, "", "c", -3.0))
+    assert claims.weakest([held, undecided, failed]).short == "c"
+    assert claims.weakest([held, undecided]).short == "b"
+    assert claims.weakest([held, claims.Part(True, "", "d", 2.5)]).short == "d"
+
+
+def test_the_readme_summary_has_a_row_per_claim_and_a_column_per_set():
+    from reproduce import verdicts
+    text = verdicts.summary()
+    assert "| claim | development (0-9 x 3) | held-out (10-19 x 3) |" in text
+    row = [line for line in text.splitlines() if line.startswith("| Case 1: IW-IES-Mix has the best")][0]
+    assert row.count("|") == 4 and all(v in {"HELD", "NOT HELD", "UNDECIDED"}
+                                       for v in (cell.split(":")[0].strip() for cell in row.split("|")[2:4]))
