@@ -26,8 +26,8 @@ original environment, square at (0.5, 0.5)).
 --remedy: none (the paper's novelty), newref, knn, sigma or sigma+newref, beyond the paper:
 remedies.py says what each does.  Tables: escape_tables.py.
 Every result is one JSON file, written as soon as its run ends; existing files are skipped,
-so every command resumes.  --stop-on-escape (draws and map; on by default there) ends a
-run at its escape generation: its escape counts, its average return is not reported.
+so every command resumes.  draws and map stop a run at its escape generation (its escape
+counts, its average return is not reported); --full runs it to the end instead.
 Every argument is checked before any work (one line, escape.py: error: ..., exit 2).
 """
 import argparse

@@ -23,7 +23,7 @@ from machinery import store
 from reproduce import resultset, tables
 from machinery.config import PASS_ON, fail, parse_config, protocol_root, shown
 from machinery.experiment import methods_of, missing, run, saved_settings, settings, tag
-from names import BASELINES, METHOD_NAMES, METRICS
+from names import BASELINES, METHOD_NAMES, METRICS, ROBOTS
 from machinery.pool import process_pool, ray_pool, results, stop, submit
 
 SEEDS = ("seed", "env_seed", "universal_seed")      # differ from job to job of one column
@@ -37,6 +37,17 @@ def job_settings(cfg):
     settings = dict(QUICK) if cfg.quick else {}
     settings.update({name: getattr(cfg, name) for name in PASS_ON if name in cfg.given})
     return settings
+
+
+def applicable(settings, case, metric):
+    """The job_settings a job of this case and --metric takes: --goal-velocities only the
+    robots', --novelty-ref only -N's and -Mix's (a job of other methods would refuse them)."""
+    out = dict(settings)
+    if case not in ROBOTS:
+        out.pop("goal_velocities", None)
+    if metric not in ("n", "mix", "all"):
+        out.pop("novelty_ref", None)
+    return out
 
 
 # ---------------------------------------------------------------- one protocol per folder
@@ -147,13 +158,14 @@ def protocol_jobs(cfg, columns, root):
         case = column[:-5] if column.endswith("-disc") else column
         metrics = [m for m in methods if m in METRICS]
         bases = [m for m in methods if m in BASELINES]
+        metric = metrics[0] if len(metrics) == 1 else ("all" if metrics else "none")
         args = ["--case", case, "--out", os.path.join(root, f"case{column}"), "--resume", "--quiet",
                 "--on-stale", "recompute", "--cache", cfg.cache or os.path.join(root, "cache"),
                 *(["--discrepancy"] if column != case else []),
-                "--metric", metrics[0] if len(metrics) == 1 else ("all" if metrics else "none"),
+                "--metric", metric,
                 *(["--compare", "none"] if metrics in (["n"], ["qu"], ["mix"]) and not bases else []),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
-                *flags(settings)]
+                *flags(applicable(settings, case, metric))]
         jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s),
                          *(["--universal-seed", str(s)] if bases else [])]
                  for r in range(R) for s in range(S)]
@@ -280,6 +292,9 @@ def main(cfg, log):
     """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report
     (holding the lock on OUT/protocol meanwhile)."""
     root = protocol_root(cfg)
+    if "goal_velocities" in cfg.given and not any(tag in ROBOTS for tag, _ in columns_of(cfg)):
+        fail(f"--goal-velocities applies only to the robots (--table 7, --figure 9 or 10), "
+             f"not {'--table ' + str(cfg.table) if cfg.table else '--figure ' + str(cfg.figure)}")
     held = lock(root, job_settings(cfg))
     try:
         return _main(cfg, root, log)
@@ -287,15 +302,21 @@ def main(cfg, log):
         unlock(root, held)
 
 
+def columns_of(cfg):
+    """[(column tag, methods)] of the protocol asked for (Table V: Case I's four variants)."""
+    if cfg.table == 5:
+        return [("1", ["ca", "n", "qu", "mix"])]
+    if cfg.table:
+        return [(column, tables.TABLES[cfg.table][1]) for column in tables.TABLES[cfg.table][0]]
+    if cfg.figure:
+        return tables.FIGURES[cfg.figure]
+    return [(tag(cfg), list(sum(methods_of(cfg), ())))]
+
+
 def _main(cfg, root, log):
     if cfg.table == 5:
         return runtime(cfg, os.path.join(root, "table5"), log)
-    if cfg.table:
-        columns = [(column, tables.TABLES[cfg.table][1]) for column in tables.TABLES[cfg.table][0]]
-    elif cfg.figure:
-        columns = tables.FIGURES[cfg.figure]
-    else:
-        columns = [(tag(cfg), list(sum(methods_of(cfg), ())))]
+    columns = columns_of(cfg)
     jobs = run_protocol(cfg, columns, root, log)
     dirs = {t: os.path.join(root, f"case{t}") for t, _ in columns}
     keep = {t: of_these_jobs(jobs, d) for t, d in dirs.items()}
@@ -325,7 +346,7 @@ def runtime(cfg, root, log):
             args = ["--case", "1", "--metric", metric, *(["--compare", "none"] if metric != "ca" else []), "--workers", str(w),
                     "--resume", "--on-stale", "recompute", "--quiet",
                     "--out", os.path.join(root, f"workers{w}"),
-                    "--cache", cfg.cache or os.path.join(root, "cache"), *flags(given)]
+                    "--cache", cfg.cache or os.path.join(root, "cache"), *flags(applicable(given, "1", metric))]
             if missing(parse_config(args), (metric,)):
                 _, _, seconds = _protocol_job(args)
                 log(f"Table V: {METHOD_NAMES[metric]} at {w} workers: {seconds:.1f} s")

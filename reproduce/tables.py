@@ -46,8 +46,8 @@ from reproduce.stats import (PAPER_VIEW, VIEWS, adaptation_metrics, bootstrap_ba
 def runs(directories, level=None):
     """One line per results file, then one per (case, metric): see the module docstring.
     level: the level to pass (default: Case II's escape level -0.5 H of each file's horizon,
-    escape_level)."""
-    name = "-0.5 H" if level is None else f"{level:g}"
+    escape_level, for Case II's files; the other cases have none: '-')."""
+    name = "-0.5 H (Case II)" if level is None else f"{level:g}"
     lines = [f"| file | first | average | final | first gen > {name} | novelty range | largest weight |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     summary = {}
@@ -57,7 +57,8 @@ def runs(directories, level=None):
     for d in directories:
         for r, path in load_with_paths(d):
             rets, p = r["returns"], r.get("population")     # older files have no population
-            g = first_above(rets, escape_level(r) if level is None else level)
+            g = (first_above(rets, level) if level is not None else      # by default Case II's only
+                 first_above(rets, escape_level(r)) if r["case"] == "2" else None)
             spread = (f"{np.median(np.subtract(p['novelty_max'][:50], p['novelty_min'][:50])):.3f} | "
                       f"{np.median(p['max_weight'][:50]):.2f}") if p else "- | -"
             lines.append(f"| {os.path.relpath(path, d)} | {num(rets[0])} | {num(r['average_return'])} | "

@@ -7,8 +7,9 @@ files, every method, beside the paper.
 
 Uniform: results/locomotion/ROBOT (bash reproduce/run_locomotion.sh 0 2 and
 reproduce/run_baselines.sh ROBOT 0 2, with --goal-velocities uniform).  The authors'
-velocities: Table VII's protocol runs (results/protocol/caseROBOT, `python run.py --table 7`,
-the robots' default), its runs 0-2 with seed 0 (there `--seed r`, as the uniform set's).
+velocities: the earlier Table VII set (results/locomotion/authors-10x1/caseROBOT, made by
+`bash reproduce/run_protocol.sh 7:1` when `--goal-velocities authors` was the robots'
+default), its runs 0-2 with seed 0 (there `--seed r`, as the uniform set's).
 One difference besides v_g: the uniform set's baselines train their universal policy with
 seed r in run r, the protocol's with seed 0 in every run (`--universal-seed 0`).
 

@@ -14,6 +14,7 @@ a summary (summary): per group of sets one table, a row per claim, a column per 
 cell the verdict and the comparison that decides it.
 """
 import os
+import subprocess
 import sys
 
 from reproduce import claims
@@ -116,6 +117,18 @@ def replaced(text, new):
     return head + new + rest.split(END, 1)[1]
 
 
+def uncommitted():
+    """The results files under the sets' directories that git does not track (a run in
+    progress, say), which make the blocks differ from a clone's; [] outside a checkout."""
+    dirs = sorted({a.split("=", 1)[1] for _, _, _, args in SETS for a in args if "=" in a})
+    try:
+        p = subprocess.run(["git", "ls-files", "--others", "--exclude-standard", "--", *dirs], cwd=ROOT,
+                           capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return []
+    return [f for f in p.stdout.splitlines() if f.endswith(".json")] if p.returncode == 0 else []
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv not in ([], ["--write"], ["--check"]):
@@ -137,8 +150,11 @@ def main(argv=None):
                 with open(path, "w") as fh:
                     fh.write(replaced(text, new))
     if argv == ["--check"] and stale:
+        extra = uncommitted()
         print(f"the verdict block of {', '.join(stale)} differs from claims.py's output: "
-              "bash reproduce/make_report.sh (or python -m reproduce.verdicts --write)", file=sys.stderr)
+              "bash reproduce/make_report.sh (or python -m reproduce.verdicts --write)"
+              + (f"; {len(extra)} results files on disk are not committed (e.g. {extra[0]}: a run in "
+                 "progress?), and the blocks are computed from what is on disk" if extra else ""), file=sys.stderr)
         return 1
     return 0
 

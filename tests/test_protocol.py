@@ -97,3 +97,25 @@ def test_a_protocol_of_other_settings_on_the_same_folder_is_refused(tmp_path, ca
     assert json.load(open(os.path.join(root, protocol.LOCK))) == {"settings": {"generations": 5},
                                                                   "pids": [os.getpid()]}
     protocol.unlock(root, fd)
+
+
+def test_a_setting_reaches_only_the_jobs_it_applies_to(tmp_path):
+    """--novelty-ref goes to the jobs that run -N or -Mix, --goal-velocities to the robots';
+    every job's arguments then parse (a job given a flag that does not apply would refuse it)."""
+    from machinery.config import parse_config
+    cfg = parse_config(["--table", "2", "--novelty-ref", "new", "--out", str(tmp_path)])
+    jobs = protocol.protocol_jobs(cfg, protocol.columns_of(cfg), str(tmp_path))
+    assert jobs and all(protocol.value(a, "--novelty-ref") == "new" for a in jobs)     # each runs -Mix
+    assert protocol.applicable({"novelty_ref": "new", "goal_velocities": "paper"}, "1", "ca") == {}
+    assert protocol.applicable({"novelty_ref": "new", "goal_velocities": "paper"}, "hopper", "all") == \
+        {"novelty_ref": "new", "goal_velocities": "paper"}
+    cfg = parse_config(["--table", "7", "--goal-velocities", "authors", "--novelty-ref", "new", "--quick",
+                        "--out", str(tmp_path)])
+    columns = [(tag, ["fs", "robust"]) for tag, _ in protocol.columns_of(cfg)]     # no -N, no -Mix
+    for args in protocol.protocol_jobs(cfg, columns, str(tmp_path)):
+        assert "--novelty-ref" not in args and protocol.value(args, "--goal-velocities") == "authors"
+        parse_config(args)
+    p = subprocess.run([sys.executable, "run.py", "--table", "4", "--goal-velocities", "paper", "--out",
+                        str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "--goal-velocities applies only to the robots" in p.stderr, p.stderr
+    assert not os.path.exists(tmp_path / "protocol" / "case1")

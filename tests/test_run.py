@@ -249,6 +249,26 @@ def test_every_command_in_the_docs_exists_and_answers_help():
     assert not failed, failed
 
 
+def test_the_python_snippets_in_the_docs_run_on_the_committed_results():
+    """docs/ show `python -c` snippets that read results through the project's modules
+    (resultset, stats): each fenced bash block that has one runs, as a reader pastes it,
+    and exits 0 (a renamed or moved function fails here, not in a reader's terminal)."""
+    import re
+    import textwrap
+    blocks = []
+    for f in sorted(glob.glob("docs/*.md", root_dir=ROOT)):
+        text = open(os.path.join(ROOT, f)).read()
+        blocks += [(f, text[:m.start()].count("\n") + 1, textwrap.dedent(m.group(1)))
+                   for m in re.finditer(r"```bash\n(.*?)```", text, re.S)
+                   if "python -c" in m.group(1) and "from reproduce import" in m.group(1)]
+    assert len(blocks) >= 5
+    procs = [(f, line, subprocess.Popen(["bash", "-c", block], cwd=ROOT, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True)) for f, line, block in blocks]
+    failed = [(f, line, p.communicate(timeout=300)[1][-300:]) for f, line, p in procs]
+    failed = [x for x, (_, _, p) in zip(failed, procs) if p.returncode != 0]
+    assert not failed, failed
+
+
 def test_a_protocol_of_another_size_names_its_table_by_it(tmp_path):
     """--runs/--seeds other than the table's own: the table file says R x S, so the paper-size
     table beside it is not overwritten."""

@@ -209,7 +209,7 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
 
 def test_selection_picks_the_same_best_changes_for_every_method(tmp_path):
     from reproduce import selection
-    for run in range(12):                        # -Mix best on changes 2..11; CA = -Mix - 10
+    for run in range(12):                        # -Mix is -10 - run: best on changes 0-9; CA = -Mix - 10
         for metric, avg in [("fs", -50.0), ("ca", -20.0 - run), ("n", -30.0), ("qu", -15.0), ("mix", -10.0 - run)]:
             _result(tmp_path, metric, run, run, [avg, avg])
         _result(tmp_path, "mix", run, run + 1000, [0.0, 0.0])      # seed 1: left out
@@ -242,9 +242,18 @@ def test_runs_lists_a_diverged_file_without_a_traceback(tmp_path):
     r.update(returns=[-3.0, None], average_return=None, final_return=None)     # as run.py writes a diverged run
     with open(tmp_path / "case1_ca_change1_seed0.json", "w") as fh:
         json.dump(r, fh)
-    lines = tables.runs([str(tmp_path)]).splitlines()
+    lines = tables.runs([str(tmp_path)], level=-50.0).splitlines()
     assert lines[2] == "| case1_ca_change1_seed0.json | -3.00 | diverged | diverged | 1 | - | - |"
     assert lines[-1].endswith("| CA | 1 | -3.00 | diverged | 1 | 1.0 |")
+
+
+def test_runs_gives_an_escape_generation_by_default_to_case_2_only(tmp_path):
+    _result(tmp_path, "ca", 0, 0, [-9.0, -2.0], horizon=10)           # Case I, too short for Case II's level
+    _result(tmp_path, "n", 0, 0, [-90.0, -20.0], case="2")
+    lines = tables.runs([str(tmp_path)]).splitlines()
+    assert "first gen > -0.5 H (Case II)" in lines[0]
+    assert lines[2] == "| case1_ca_change1_seed0.json | -9.00 | -5.50 | -2.00 | - | - | - |"
+    assert lines[3] == "| case2_n_change1_seed0.json | -90.00 | -55.00 | -20.00 | 2 | - | - |"
 
 
 @pytest.mark.parametrize("command, argv, says", [
