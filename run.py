@@ -46,9 +46,10 @@ def print_table(cfg, table):
     if paper and table:
         n = PROTOCOL_TABLE[cfg.case] if not cfg.discrepancy else 3
         runs = "one environment change" if cfg.changes == 1 else f"{cfg.changes} environment changes"
-        print(f"\nThis is {runs} with one ES seed.  The paper's numbers are means over 10 "
-              "changes x 3 seeds, and one change can land far from that mean (docs/report.md "
-              f"shows ours change by change).  The paper's protocol: python run.py --table {n}")
+        print(f"\nThis is {runs} with one ES seed, and one change can land far from a mean over "
+              "many (docs/report.md shows ours change by change).  The paper's text gives its numbers "
+              "as means over 10 changes x 3 seeds; its authors' script averaged picked runs "
+              f"(docs/paper-notes.md).  The paper's protocol, ours: python run.py --table {n}")
 
 
 def protocol_means(tag, methods):
