@@ -30,21 +30,11 @@ import numpy as np
 from names import METHOD_NAMES, PAPER, ROBOTS, case_name
 from reproduce import resultset, stats, tables
 from reproduce.resultset import Refused
-from reproduce.stats import PAPER_VIEW
+from reproduce.stats import views_of
 from reproduce.tables import BASE, VIEW_NAMES
 
 PROG = "python -m reproduce.claims"
 VERDICT = {True: "HELD", False: "NOT HELD", None: "UNDECIDED"}
-
-
-def views_of(tag, results):
-    """Ours, and as the paper aggregated where that is another number (a cutoff shorter
-    than our runs, or a shift: Swimmer; Hopper's and HalfCheetah's 200 are all of ours)."""
-    if tag not in PAPER_VIEW:
-        return ("ours",)
-    cutoff, shift = PAPER_VIEW[tag]
-    longer = any(len(r["returns"]) > cutoff for r in results)
-    return ("ours", "paper") if longer or shift else ("ours",)
 
 
 def decide(d, se):

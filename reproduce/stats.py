@@ -73,7 +73,6 @@ def escapes(results, method, level=None):
 PAPER_VIEW = {"swimmer": (100, -50.0), "hopper": (200, 0.0), "halfcheetah": (200, 0.0)}
 
 
-VIEWS = ("ours", "paper")
 
 
 def value(r, view="ours"):
@@ -85,6 +84,17 @@ def value(r, view="ours"):
     cutoff, shift = PAPER_VIEW[r["case"]]
     head = r["returns"][:cutoff]
     return None if any(x is None for x in head) else float(np.mean(head)) + shift
+
+
+def views_of(tag, results):
+    """The views a column is shown and judged in: ours, and as the paper aggregated where
+    that is another number (a cutoff shorter than the runs, or a shift: Swimmer; Hopper's
+    and HalfCheetah's cutoff of 200 is all of a protocol run's generations)."""
+    if tag not in PAPER_VIEW:
+        return ("ours",)
+    cutoff, shift = PAPER_VIEW[tag]
+    longer = any(len(r["returns"]) > cutoff for r in results)
+    return ("ours", "paper") if longer or shift else ("ours",)
 
 
 def kendall_tau(a, b):

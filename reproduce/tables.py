@@ -17,8 +17,9 @@ protocol's first S seeds of each (run r's seed s is r + 1000 s).
 A cell is the mean over environment changes (a change's value: the mean over its seeds)
 +- the standard error over changes, "(R x S)" = changes x seeds.  The robots' cells come
 in two views: ours (the mean over every adaptation generation) and "as the paper
-aggregated" (PAPER_VIEW: the first 100 generations minus 50 for Swimmer, the first 200
-for Hopper and HalfCheetah, as the authors' aggregation script did; docs/paper-notes.md).
+aggregated" (stats.PAPER_VIEW: the first 100 generations minus 50 for Swimmer, the first
+200 for Hopper and HalfCheetah, as the authors' aggregation script did; docs/paper-notes.md),
+the second shown where it is another number (with 200-generation runs: Swimmer's only).
 `--runs` prints one line per results file instead: its first (the jump-start), average
 and final return, the first generation whose return is above a level (`--above R`,
 default Case II's escape level), and how spread out the population was over the first
@@ -38,9 +39,9 @@ import numpy as np
 from machinery import store
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
 from reproduce.resultset import Refused, case_key, load, load_with_paths
-from reproduce.stats import (PAPER_VIEW, VIEWS, adaptation_metrics, bootstrap_band, count_diverged, curves_of,
-                             escape_level, escapes, first_above, mean_se, paired_difference, per_run,
-                             seeds_per_change, tau_against_paper, universal_policies, value)
+from reproduce.stats import (adaptation_metrics, bootstrap_band, count_diverged, curves_of, escape_level, escapes,
+                             first_above, mean_se, paired_difference, per_run, seeds_per_change, tau_against_paper,
+                             universal_policies, value, views_of)
 
 
 def runs(directories, level=None):
@@ -152,11 +153,6 @@ def column_dirs(where, tags):
     return where if isinstance(where, dict) else {t: os.path.join(where, f"case{t}") for t in tags}
 
 
-def views_of(tag):
-    """The views a column is shown in: both for the robots, ours alone for navigation."""
-    return VIEWS if tag in PAPER_VIEW else ("ours",)
-
-
 VIEW_NAMES = {"ours": "", "paper": " as the paper aggregated"}
 
 
@@ -165,7 +161,8 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
     {tag: directory}, see column_dirs): per method and column our mean +- standard error
     over environment changes (each the mean of its seeds; "(R x S)" = changes x seeds),
     the best mean per column in bold, the paper's number beside; a robot's column twice,
-    ours and as the paper aggregated (PAPER_VIEW); then the adaptation metrics per
+    ours and as the paper aggregated (stats.PAPER_VIEW) where that is another number
+    (stats.views_of); then the adaptation metrics per
     column.  keep: {tag: keep(results file)} (see load), e.g. the protocol's own jobs
     only; changes, seeds: as load's."""
     columns, methods = TABLES[n]
@@ -174,14 +171,14 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
     results = {tag: load(dirs[tag], keep.get(tag), changes, seeds) if os.path.isdir(dirs.get(tag, "")) else []
                for tag in columns}                  # a column the protocol has not run yet: empty
     head = ["method"] + [x for tag in columns for x in
-                         [case_name(tag) + VIEW_NAMES[v] for v in views_of(tag)] + ["paper"]]
+                         [case_name(tag) + VIEW_NAMES[v] for v in views_of(tag, results[tag])] + ["paper"]]
     lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
     cells = {(tag, v): {m: per_run(results[tag], m, lambda r, v=v: value(r, v))[0] for m in methods}
-             for tag in columns for v in views_of(tag)}
+             for tag in columns for v in views_of(tag, results[tag])}
     for m in methods:
         row = [METHOD_NAMES[m]]
         for tag in columns:
-            for v in views_of(tag):
+            for v in views_of(tag, results[tag]):
                 xs = cells[(tag, v)][m]
                 means = {k: np.mean(x) for k, x in cells[(tag, v)].items() if x}
                 cell = _cell(xs, seeds_per_change(results[tag], m), bool(xs) and means[m] == max(means.values()),
@@ -194,7 +191,7 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
             row.append(f"{PAPER.get(tag, {}).get(m, float('nan')):.2f}")
         lines.append("| " + " | ".join(row) + " |")
     for tag in columns:
-        for v in views_of(tag):
+        for v in views_of(tag, results[tag]):
             tau = tau_against_paper(results[tag], tag, methods, v)
             if tau:
                 lines += ["", f"{case_name(tag)}{VIEW_NAMES[v]}: Kendall's tau of the order against the "

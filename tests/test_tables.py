@@ -170,6 +170,14 @@ def test_the_paper_view_cuts_and_shifts_swimmer_only(tmp_path):
     sw, ho = sorted(resultset.load(str(tmp_path)), key=lambda r: r["case"], reverse=True)
     assert stats.value(sw) == 40.0 and stats.value(sw, "paper") == 10.0 - 50.0
     assert stats.value(ho, "paper") == stats.value(ho) == 10.0
+    assert stats.views_of("swimmer", [sw]) == ("ours", "paper") and stats.views_of("hopper", [ho]) == ("ours",)
+    assert stats.views_of("hopper", [dict(ho, returns=[10.0] * 300)]) == ("ours", "paper")   # longer than 200
+    for robot in ("swimmer", "hopper"):
+        os.makedirs(tmp_path / f"case{robot}")
+    for f in tmp_path.glob("case*_*.json"):
+        f.rename(tmp_path / ("caseswimmer" if "swimmer" in f.name else "casehopper") / f.name)
+    head = tables.paper_table(7, str(tmp_path)).splitlines()[0]
+    assert "| Swimmer | Swimmer as the paper aggregated | paper | Hopper | paper |" in head
 
 
 def test_protocol_columns_cover_every_table_once():
