@@ -183,7 +183,7 @@ def estimate(generations, seeds=3, changes=10, cluster=64):
 
 # ---------------------------------------------------------------- the measured cost
 ROOT = os.path.join("results", "protocol")
-JOB = re.compile(r"^(\S+Z )?\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s\)$")
+JOB = re.compile(r"^(\S+Z )?\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s(?:, about \d+:\d\d left)?\)$")
 
 
 def stamp(line):

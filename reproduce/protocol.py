@@ -206,19 +206,28 @@ def run_protocol(cfg, columns, root, log):
         workers = None
 
     try:
-        i = 0
+        i, start = 0, time.monotonic()
         for args, table, seconds in scheduled(todo, workers, cfg.pool, min(cfg.workers, len(todo))):
             i += 1
             cells = ", ".join(f"{METHOD_NAMES[m]} {np.mean(v):.2f}" for m, v in table.items())
             log(f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())} [{i}/{len(todo)}] "
                 f"{os.path.basename(value(args, '--out'))} env-seed {value(args, '--env-seed')} "
-                f"seed {value(args, '--seed')}: {cells} ({seconds:.0f} s)")
+                f"seed {value(args, '--seed')}: {cells} ({seconds:.0f} s{left(time.monotonic() - start, i, len(todo))})")
     finally:
         if cfg.pool == "ray" and workers is not None:
             workers.terminate()
         elif workers is not None:
             stop(workers)
     return jobs
+
+
+def left(elapsed, done, total):
+    """', about H:MM left' at the pace so far (the first jobs, which pre-train the baselines'
+    universal policies, are slower: an upper bound early on), or '' when all are done."""
+    if done >= total:
+        return ""
+    minutes = round(elapsed / done * (total - done) / 60)
+    return f", about {minutes // 60}:{minutes % 60:02d} left"
 
 
 def provides(args):

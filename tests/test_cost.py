@@ -15,7 +15,7 @@ def test_measured_cost_sums_jobs_per_column_and_wall_clock_per_session(tmp_path,
         "protocol: 3 jobs, 0 already done, results in x\n"
         "2026-12-14T00:10:00Z [1/3] case1 env-seed 0 seed 0: CA -20.00 (600 s)\n"
         "== Table 4, 2026-12-14T02:00:00Z\n"                     # a new session resumes
-        "2026-12-14T02:30:00Z [1/2] case1 env-seed 1 seed 0: CA -20.00 (1200 s)\n"
+        "2026-12-14T02:30:00Z [1/2] case1 env-seed 1 seed 0: CA -20.00 (1200 s, about 0:20 left)\n"
         "2026-12-14T02:36:00Z [2/2] case2 env-seed 1 seed 0: CA -80.00 (1800 s)\n"
         "== Table 4 ended with exit code 0, 2026-12-14T03:00:00Z\n")
     cost.measured(str(tmp_path))

@@ -119,3 +119,9 @@ def test_a_setting_reaches_only_the_jobs_it_applies_to(tmp_path):
                         str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "--goal-velocities applies only to the robots" in p.stderr, p.stderr
     assert not os.path.exists(tmp_path / "protocol" / "case1")
+
+
+def test_the_time_left_is_the_pace_so_far_times_the_jobs_to_go():
+    assert protocol.left(600.0, 2, 10) == ", about 0:40 left"        # 300 s a job, 8 to go
+    assert protocol.left(3600.0, 1, 3) == ", about 2:00 left"
+    assert protocol.left(100.0, 5, 5) == ""
