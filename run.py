@@ -40,8 +40,8 @@ def print_table(cfg, table):
         print(f"{METHOD_NAMES[method]:<11} | {cells} | {np.mean(avgs):8.2f} | {paper.get(method, float('nan')):6.2f}")
     ours = protocol_means(tag, list(table))
     if ours:
-        print(f"\nOur protocol on the same case (10 changes x 3 seeds, results/protocol; "
-              f"results/report/tables.md): " + ", ".join(f"{METHOD_NAMES[m]} {x:.2f} +- {se:.2f}"
+        print("\nOur protocol on the same case (10 changes x 3 seeds, results/protocol; "
+              "results/report/tables.md): " + ", ".join(f"{METHOD_NAMES[m]} {x:.2f} +- {se:.2f}"
                                                          for m, (x, se) in ours.items()))
     if paper and table:
         n = PROTOCOL_TABLE[cfg.case] if not cfg.discrepancy else 3

@@ -147,7 +147,7 @@ def estimate(generations, seeds=3, changes=10, cluster=64):
     machine (2 cores, each run on 1 worker) and on a `cluster`-core machine."""
     import baselines
     from machinery import config
-    print(f"per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
+    print("per-case CPU cost (process time, 1 worker): lockstep generation, readable episode, Hist episode,"
           " all at full length (H steps an episode)")
     cost = {}
     for case in sorted({c.replace("-disc", "") for c, _ in PROTOCOL}, key=str):
