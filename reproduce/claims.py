@@ -63,9 +63,9 @@ def compare(results, a, b, key):
     """The Part "a beats b": the paired difference over changes, decided."""
     d, se, n = stats.paired_difference(results, a, b, key)
     seeds = stats.seeds_per_change(results, a)
-    short = f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f}"
-    return Part(decide(d, se), f"{short} ({n} changes x {seeds})", short, d / se if np.isfinite(se) and se > 0 else
-                (float("inf") * np.sign(d) if se == 0 and d else float("-inf")))
+    diff = f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f}"
+    return Part(decide(d, se), f"{diff} ({n} changes x {seeds})", f"{diff} ({n}x{seeds})",
+                d / se if np.isfinite(se) and se > 0 else (float("inf") * np.sign(d) if se == 0 and d else float("-inf")))
 
 
 def weakest(parts):

@@ -82,7 +82,8 @@ def summary():
     """README.md's block, markers included: per group of SETS a table, a row per claim
     (then per column of cells, how many agree with the paper's), a column per set."""
     parts = [BEGIN, "", "Each cell: the verdict, and the comparison that decides it (a difference over "
-             "changes +- its standard error; of a claim made of several, the one nearest to failing). "
+             "changes +- its standard error, over changes x seeds; of a claim made of several, the one "
+             "nearest to failing). "
              "Every line in full, and every cell against the paper's: [docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
     for group, heading in GROUPS.items():
         sets = [(column, args, collected(args)) for _, g, column, args in SETS if g == group]
