@@ -84,7 +84,8 @@ def summary():
     parts = [BEGIN, "", "Each cell: the verdict, and the comparison that decides it (a difference over "
              "changes +- its standard error, over changes x seeds; of a claim made of several, the one "
              "nearest to failing). "
-             "Every line in full, and every cell against the paper's: [docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
+             "Every line in full, each set's `python -m reproduce.claims` command, and every cell against the "
+             "paper's: [docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
     for group, heading in GROUPS.items():
         sets = [(column, args, collected(args)) for _, g, column, args in SETS if g == group]
         rows, cells = {}, {}
@@ -103,7 +104,6 @@ def summary():
                 row.get(col, "-") if c else NOT_RUN for col, _, c in sets) + " |")
         if not rows and not cells:
             parts.append("| (no results yet) |" + f" {NOT_RUN} |" * len(sets))
-        parts += [""] + [f"- {col}: {command(args)}" for col, args, _ in sets]
     return "\n".join(parts + ["", END])
 
 
