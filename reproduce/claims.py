@@ -59,13 +59,20 @@ class Part:
         self.verdict, self.text, self.short, self.z = verdict, text, short, z
 
 
+def distance(d, se):
+    """z of a difference: d / se; +-inf when se is 0 and d is not (decided either way);
+    -inf without a standard error or with nothing to decide (undecided, sorted first)."""
+    if np.isfinite(se) and se > 0:
+        return d / se
+    return float(np.sign(d)) * float("inf") if se == 0 and d else float("-inf")
+
+
 def compare(results, a, b, key):
     """The Part "a beats b": the paired difference over changes, decided."""
     d, se, n = stats.paired_difference(results, a, b, key)
     seeds = stats.seeds_per_change(results, a)
     diff = f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f}"
-    return Part(decide(d, se), f"{diff} ({n} changes x {seeds})", f"{diff} ({n}x{seeds})",
-                d / se if np.isfinite(se) and se > 0 else (float("inf") * np.sign(d) if se == 0 and d else float("-inf")))
+    return Part(decide(d, se), f"{diff} ({n} changes x {seeds})", f"{diff} ({n}x{seeds})", distance(d, se))
 
 
 def weakest(parts):

@@ -312,6 +312,13 @@ def test_a_claim_of_several_comparisons_is_summed_up_by_the_one_nearest_to_faili
     assert claims.weakest([held, claims.Part(True, "", "d", 2.5)]).short == "d"
 
 
+def test_a_difference_without_spread_is_as_far_from_zero_as_its_sign_says():
+    assert claims.distance(1.0, 0.5) == 2.0 and claims.distance(-1.0, 0.25) == -4.0
+    assert claims.distance(0.5, 0.0) == float("inf") and claims.distance(-0.5, 0.0) == float("-inf")
+    assert claims.distance(0.0, 0.0) == float("-inf") and claims.distance(3.0, float("nan")) == float("-inf")
+    assert [claims.decide(d, 0.0) for d in (0.5, -0.5, 0.0)] == [True, False, None]   # as the verdict says
+
+
 def test_the_readme_summary_has_a_row_per_claim_and_a_column_per_set():
     from reproduce import verdicts
     text = verdicts.summary()
