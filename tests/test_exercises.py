@@ -348,9 +348,12 @@ def test_a_solved_clone_without_solutions_passes_every_checker(tmp_path):
 
 
 def test_students_files_do_not_point_to_the_solutions():
-    """check.py, checks.py and lab.py (their help included) and EXERCISES.md name no answer key."""
-    texts = [open(os.path.join(ROOT, "exercises", f)).read()
-             for f in ("check.py", "checks.py", "lab.py", "__init__.py")]
+    """check.py, the checkers (checks*.py) and lab.py (their help included) and EXERCISES.md
+    name no answer key."""
+    files = ["check.py", "lab.py", "__init__.py",
+             *sorted(f for f in os.listdir(os.path.join(ROOT, "exercises")) if f.startswith("checks"))]
+    assert len(files) >= 8                    # checks.py and its four parts among them
+    texts = [open(os.path.join(ROOT, "exercises", f)).read() for f in files if f.endswith(".py")]
     texts.append(open(os.path.join(ROOT, "EXERCISES.md")).read())
     for text in texts:
         assert "solutions" not in text and "reference.py" not in text and "--reference" not in text
