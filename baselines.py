@@ -37,9 +37,10 @@ FEATURE_BOUNDS = {"1": (-0.5, 0.5), "2": (-0.1, 0.1), "3": (-0.5, 0.5),
                   "swimmer": (0.0, 0.5), "hopper": (0.0, 1.0), "halfcheetah": (0.0, 2.0)}
 
 
-def train_sampler(case, env, discrepancy=False):
-    """rng -> one task of the pre-training distribution of `case`."""
-    box = FIRST_QUADRANT if discrepancy else TRAIN[case]
+def train_sampler(case, env, discrepancy=False, box=None):
+    """rng -> one task of the pre-training distribution of `case` (or uniform over `box`,
+    ((lo, ...), (hi, ...)): run.py's --train-velocities)."""
+    box = box or (FIRST_QUADRANT if discrepancy else TRAIN[case])
     if box is None:
         return env.sample_task
     lo, hi = map(np.array, box)

@@ -67,6 +67,9 @@ class Config:
                                   choices=[*BASELINES, "all"])
     universal_seed: Optional[int] = arg(None, "seed of the baselines' universal policy (default: "
                                         "--seed; the protocol gives seed s's to all its runs)")
+    train_velocities: Optional[str] = arg(None, "robots, with --baseline: the goal velocities LO,HI "
+                                          "the universal policy pre-trains over, U(LO, HI) (default: "
+                                          "the authors' ranges, 0,0.5 Swimmer, 0.3,0.7 Hopper and HalfCheetah)")
     discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
                             "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
@@ -229,6 +232,7 @@ def check_mode(cfg):
         allowed = tuple(f.name for f in dataclasses.fields(Config) if f.name != "quick")
         mode = "a single run (no --table, --figure, --runs or --seeds)"
         needs = {"universal_seed": (cfg.baseline is not None, "--baseline"),
+                 "train_velocities": (cfg.baseline is not None and cfg.case in ROBOTS, "a robot and --baseline"),
                  "compare": (cfg.metric in ("n", "qu", "mix") and cfg.baseline is None,
                              "one --metric n, qu or mix and no --baseline"),
                  "on_stale": (cfg.resume, "--resume")}
@@ -271,6 +275,8 @@ def validate(cfg):
         v = getattr(cfg, name)
         if v is not None and not (math.isfinite(v) and v >= 0):
             fail(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+    if cfg.train_velocities is not None:
+        train_range(cfg.train_velocities)               # fails on anything but LO,HI, 0 <= LO < HI
     if cfg.discrepancy and cfg.case != "1":
         fail(f"--discrepancy is the Case I study of Table III, not case {cfg.case}")
     if cfg.metric == "none" and cfg.baseline is None:
@@ -288,6 +294,17 @@ def validate(cfg):
     out, cache = longest_paths(cfg)
     writable("--out", root, out)
     writable("--cache" if cfg.cache else "--out", cfg.cache or os.path.join(root, "cache"), cache)
+
+
+def train_range(text):
+    """--train-velocities LO,HI as ((LO,), (HI,)), the box baselines.train_sampler draws from."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        fail(f"--train-velocities must be LO,HI (two numbers), got {text!r}")
+    if not (math.isfinite(hi) and 0 <= lo < hi):
+        fail(f"--train-velocities must have 0 <= LO < HI, got {text!r}")
+    return (lo,), (hi,)
 
 
 def protocol_root(cfg):

@@ -18,7 +18,7 @@ import nes
 from machinery import pool
 from machinery import store
 import weights
-from machinery.config import Config, fail, is_protocol
+from machinery.config import Config, fail, is_protocol, train_range
 from names import METHOD_NAMES, METRIC_NAMES, ROBOTS, case_name
 
 # ---------------------------------------------------------------- files
@@ -32,6 +32,7 @@ IWIES = ("pretrain_generations", "fitness")
 WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
             "delta_rho_n", "delta_rho_q")
 NOVELTY = ("novelty_ref",)         # -N and -Mix only; added after format 2: a file without it had "old"
+LATER_BASELINE = ("train_velocities",)   # the baselines'; added later: a file without it had the default
 
 
 def settings(cfg, method):
@@ -39,7 +40,7 @@ def settings(cfg, method):
     or a results file's saved `config` dict): what a resume compares before reusing it."""
     get = ((lambda name: cfg.get(name, DEFAULTS[name])) if isinstance(cfg, dict)
            else functools.partial(getattr, cfg))
-    names = COMMON + (("universal_seed",) if method in baselines.BASELINES else
+    names = COMMON + (("universal_seed", *LATER_BASELINE) if method in baselines.BASELINES else
                       IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ())
                       + (NOVELTY if method in ("n", "mix") else ()))
     out = {name: get(name) for name in names}
@@ -53,8 +54,8 @@ def saved_settings(r):
     """A results file's settings: its own (format 2) or derived from its config (format 1)."""
     if not r.get("settings"):
         return settings(r.get("config", {}), r["metric"])
-    later = {k: DEFAULTS[k] for k in NOVELTY} if r["metric"] in ("n", "mix") else {}
-    return {**later, **r["settings"]}
+    added = NOVELTY if r["metric"] in ("n", "mix") else LATER_BASELINE if r["metric"] in baselines.BASELINES else ()
+    return {**{k: DEFAULTS[k] for k in added}, **r["settings"]}
 
 
 def recorded_config(cfg):
@@ -173,12 +174,13 @@ def run_baseline(cfg, method, make_env, record, log):
     --generations at --lr, the same noise keys as IW-IES's adaptation.  The universal
     policy depends on --universal-seed (default --seed) only, not on the environments."""
     useed = cfg.seed if cfg.universal_seed is None else cfg.universal_seed
+    box = train_range(cfg.train_velocities) if cfg.train_velocities else None
     stream = (useed, 10 + baselines.BASELINES.index(method.name), 0)
     with pool.Evaluator(method.env_factory(make_env), cfg.workers, cfg.start_method,
                        policy=method.policy, pool=cfg.pool) as ev:
         def compute():
             theta = method.init_theta(ev.env, np.random.default_rng(list(stream)))
-            sampler = baselines.train_sampler(cfg.case, ev.env, cfg.discrepancy)
+            sampler = baselines.train_sampler(cfg.case, ev.env, cfg.discrepancy, box)
             theta, returns = method.pretrain(ev, theta, baselines.task_stream(sampler, cfg.pop, stream),
                                              cfg, stream, progress(cfg, f"{method.label} pre-train",
                                                                    cfg.generations, log))
@@ -188,6 +190,8 @@ def run_baseline(cfg, method, make_env, record, log):
                    lr=cfg.pretrain_lr, version=1)
         if cfg.case in ROBOTS:        # the distribution it trains over ('paper' draws as 'authors')
             key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)
+        if box:                       # keys of the default ranges stay as they were
+            key["train"] = [box[0][0], box[1][0]]
         theta_u = store.cached(cache_dir(cfg), f"universal-{method.name}-case{cfg.case}", key, compute,
                                log, f"{method.label}'s universal policy")["theta"]
         for k in range(1, cfg.changes + 1):

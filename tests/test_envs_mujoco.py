@@ -142,3 +142,28 @@ def test_a_robot_run_records_the_paper_velocity_of_its_env_seed(tmp_path):
     with open(tmp_path / "casehopper_ca_change1_seed0.json") as fh:
         r = json.load(fh)
     assert r["tasks"] == [[0.5], [0.85]] and r["settings"]["goal_velocities"] == "paper"
+
+
+def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp_path):
+    import subprocess
+    import sys
+    import baselines
+    sampler = baselines.train_sampler("hopper", None, box=((0.8,), (0.9,)))
+    drawn = [float(sampler(np.random.default_rng(k))[0]) for k in range(100)]
+    assert 0.8 <= min(drawn) and max(drawn) <= 0.9 and max(drawn) - min(drawn) > 0.05
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+    def run(out, *extra):
+        return subprocess.run([sys.executable, "run.py", "--case", "hopper", "--baseline", "robust", "--generations", "2",
+                               "--pop", "2", "--horizon", "5", "--workers", "1", "--cache", str(tmp_path / "cache"),
+                               "--out", str(tmp_path / out), *extra], cwd=root, capture_output=True, text=True, timeout=120)
+    assert run("a").returncode == 0
+    p = run("b", "--train-velocities", "0.8,0.9")
+    assert p.returncode == 0, p.stderr
+    assert "universal policy loaded" not in p.stdout               # its own pre-training, not a's
+    with open(tmp_path / "b" / "casehopper_robust_change1_seed0.json") as fh:
+        r = json.load(fh)
+    assert r["settings"]["train_velocities"] == "0.8,0.9" and r["config"]["train_velocities"] == "0.8,0.9"
+    p = run("b", "--resume")                                        # a resume with the default range refuses b's file
+    assert p.returncode == 2 and "train_velocities" in p.stderr, p.stderr
+    assert "universal policy loaded" in run("c", "--train-velocities", "0.8,0.9").stdout

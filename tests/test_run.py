@@ -32,6 +32,9 @@ def load(out, case, metric, change=1, seed=0):
     ["--sigma", "abc"], ["--no-such-flag"], ["--seed", "-1"], ["--env-seed", "-3"],
     ["--baseline", "ppo"], ["--case", "2", "--discrepancy"], ["--metric", "none"],
     ["--runs", "0"], ["--seeds", "1000"], ["--table", "8"], ["--figure", "6"],
+    ["--case", "hopper", "--baseline", "robust", "--train-velocities", "0.9,0.8"],
+    ["--case", "hopper", "--baseline", "robust", "--train-velocities", "0.5"],
+    ["--case", "1", "--baseline", "robust", "--train-velocities", "0,1"], ["--table", "7", "--train-velocities", "0,1"],
 ])
 def test_bad_input_one_line_and_exit_2(args, tmp_path):
     p = cli(*args, "--out", str(tmp_path), timeout=30)
