@@ -70,15 +70,16 @@ def distance(d, se):
 def compare(results, a, b, key):
     """The Part "a beats b": the paired difference over changes, decided."""
     d, se, n = stats.paired_difference(results, a, b, key)
-    seeds = stats.seeds_per_change(results, a)
+    seeds = stats.seeds_per_change(stats.common_files(results, a, b, key), a)
     diff = f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f}"
     return Part(decide(d, se), f"{diff} ({n} changes x {seeds})", f"{diff} ({n}x{seeds})", distance(d, se))
 
 
 def weakest(parts):
-    """The part that decides a claim made of several: the one nearest to failing (the
-    lowest z): a NOT HELD part if there is one, else an UNDECIDED one, else the closest call."""
-    return min(parts, key=lambda part: part.z)
+    """The part that decides a claim made of several: a NOT HELD part if there is one, else
+    an UNDECIDED one, else the closest call; among parts of one verdict the lowest z."""
+    rank = {False: 0, None: 1, True: 2}
+    return min(parts, key=lambda part: (rank[part.verdict], part.z))
 
 
 def escape_fraction(results, level=None):

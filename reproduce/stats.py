@@ -155,12 +155,24 @@ def seeds_per_change(results, method):
     return f"{lo}" if lo == hi else f"{lo}-{hi}"
 
 
+def common_files(results, a, b, key=lambda r: r["average_return"]):
+    """The files of methods a and b on the (change, seed) pairs both have a number for:
+    what a paired difference pairs (an unequal set, e.g. a protocol still running, is cut
+    to its common part)."""
+    def runs(m):
+        return {(run_of(r), r.get("change", 1), r["seed"]) for r in results if r["metric"] == m and key(r) is not None}
+    both = runs(a) & runs(b)
+    return [r for r in results if r["metric"] in (a, b) and key(r) is not None
+            and (run_of(r), r.get("change", 1), r["seed"]) in both]
+
+
 def paired_difference(results, a, b, key=lambda r: r["average_return"]):
     """Mean and standard error of (a - b) over the environment changes both methods ran
-    (each change's mean over its seeds; the same changes and seeds, so the noise they
-    share cancels), and how many changes."""
-    ka, xa = by_change(results, a, key)
-    kb, xb = by_change(results, b, key)
+    (each change's mean over the seeds both ran on it, so the noise they share cancels),
+    and how many changes."""
+    common = common_files(results, a, b, key)
+    ka, xa = by_change(common, a, key)
+    kb, xb = by_change(common, b, key)
     ra, rb = dict(zip(ka, xa)), dict(zip(kb, xb))
     diffs = [ra[k] - rb[k] for k in sorted(set(ra) & set(rb))]
     return (*mean_se(diffs), len(diffs)) if diffs else (float("nan"), float("nan"), 0)

@@ -215,6 +215,17 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
     assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5
 
 
+def test_a_paired_difference_pairs_only_the_seeds_both_methods_ran(tmp_path):
+    for run, (mix, ca) in enumerate([({0: -10.0, 1000: 0.0}, {0: -14.0}), ({1: -20.0, 1001: -30.0}, {1: -30.0, 1001: -36.0})]):
+        for seed, a in mix.items():
+            _result(tmp_path, "mix", run, seed, [a, a])
+        for seed, b in ca.items():
+            _result(tmp_path, "ca", run, seed, [b, b])
+    rs = resultset.load(str(tmp_path))
+    assert stats.paired_difference(rs, "mix", "ca") == (6.0, 2.0, 2)        # run 0: -10 - -14 = 4 (seed 0 only); run 1: -25 - -33 = 8
+    assert claims.compare(rs, "mix", "ca", lambda r: r["average_return"]).short == "IW-IES-Mix - CA +6.00 +- 2.00 (2x1-2)"
+
+
 def test_selection_picks_the_same_best_changes_for_every_method(tmp_path):
     from reproduce import selection
     for run in range(12):                        # -Mix is -10 - run: best on changes 0-9; CA = -Mix - 10
@@ -310,6 +321,8 @@ def test_a_claim_of_several_comparisons_is_summed_up_by_the_one_nearest_to_faili
     assert claims.weakest([held, undecided, failed]).short == "c"
     assert claims.weakest([held, undecided]).short == "b"
     assert claims.weakest([held, claims.Part(True, "", "d", 2.5)]).short == "d"
+    nothing = claims.Part(claims.decide(0.0, 0.0), "", "e", claims.distance(0.0, 0.0))   # z = -inf, undecided
+    assert claims.weakest([failed, nothing]).short == "c" and claims.weakest([held, nothing]).short == "e"
 
 
 def test_a_difference_without_spread_is_as_far_from_zero_as_its_sign_says():
