@@ -72,8 +72,9 @@ def runs(directories, level=None):
         first, final, gens = zip(*xs)
         hit = [g for g in gens if g]
         mean = lambda v: num(float(np.mean(v)) if all(x is not None for x in v) else None)  # noqa: E731
+        counted = level is not None or case == "2"       # a level to pass: else, as per file, '-'
         lines.append(f"| {d} | {METHOD_NAMES[metric]} | {len(xs)} | {mean(first)} | "
-                     f"{mean(final)} | {len(hit)} | {np.median(hit) if hit else '-'} |")
+                     f"{mean(final)} | {len(hit) if counted else '-'} | {np.median(hit) if hit else '-'} |")
     return "\n".join(lines)
 
 

@@ -152,10 +152,13 @@ def main(argv=None):
                     fh.write(replaced(text, new))
     if argv == ["--check"] and stale:
         extra = uncommitted()
-        print(f"the verdict block of {', '.join(stale)} differs from claims.py's output: "
-              "bash reproduce/make_report.sh (or python -m reproduce.verdicts --write)"
-              + (f"; {len(extra)} results files on disk are not committed (e.g. {extra[0]}: a run in "
-                 "progress?), and the blocks are computed from what is on disk" if extra else ""), file=sys.stderr)
+        if extra:       # --write here would put numbers no clone has into the docs
+            print(f"the verdict block of {', '.join(stale)} differs from claims.py's output on what is on "
+                  f"disk, and {len(extra)} results files on disk are not committed (e.g. {extra[0]}: a run "
+                  "in progress?): commit them first, or check on a clean checkout (git clone)", file=sys.stderr)
+        else:
+            print(f"the verdict block of {', '.join(stale)} differs from claims.py's output: "
+                  "bash reproduce/make_report.sh (or python -m reproduce.verdicts --write)", file=sys.stderr)
         return 1
     return 0
 

@@ -273,6 +273,9 @@ def test_runs_gives_an_escape_generation_by_default_to_case_2_only(tmp_path):
     assert "first gen > -0.5 H (Case II)" in lines[0]
     assert lines[2] == "| case1_ca_change1_seed0.json | -9.00 | -5.50 | -2.00 | - | - | - |"
     assert lines[3] == "| case2_n_change1_seed0.json | -90.00 | -55.00 | -20.00 | 2 | - | - |"
+    summary = {line.split(" | ")[1]: line for line in lines[6:]}          # the per-method summary
+    assert summary["CA"].endswith("| 1 | -9.00 | -2.00 | - | - |")               # no level: not 0
+    assert summary["IW-IES-N"].endswith("| 1 | -90.00 | -20.00 | 1 | 2.0 |")
 
 
 @pytest.mark.parametrize("command, argv, says", [
