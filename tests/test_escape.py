@@ -1,6 +1,6 @@
-"""escape.py: escape counting on hand-made curves, the collapse detector and the remedies'
-novelty on hand-made populations, bit-identity with nes.iwies, and the map command on a
-tiny grid."""
+"""escape.py and escape_runs.py: escape counting on hand-made curves, the collapse detector
+and the remedies' novelty on hand-made populations, bit-identity with nes.iwies, the map
+command on a tiny grid, and the command line's checks."""
 import glob
 import json
 import os
@@ -12,11 +12,13 @@ import pytest
 
 import envs_nav
 from reproduce import escape
+from reproduce import escape_runs
 from reproduce import escape_tables
 from machinery import experiment
 import nes
 from machinery import pool
 from reproduce import remedies
+from reproduce import stats
 import weights
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -24,16 +26,16 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # ---------------------------------------------------------------- counting escapes
 def test_escape_generation_on_hand_made_curves():
-    assert escape.escape_generation([-90.0, -70.0, -49.9, -80.0]) == 3      # 1-based, first pass only
-    assert escape.escape_generation([-90.0, -50.0, -60.0]) is None          # -50 itself is not above
-    assert escape.escape_generation([None, -10.0]) == 2                     # non-finite never counts
-    assert escape.escape_generation([]) is None
-    assert escape.escape_generation([-30.0, -20.0], level=-25.0) == 2
-    assert escape.count_escapes([[-90, -40], [-90, -90], [-10], [-51]]) == (2, 4)
+    assert escape_runs.escape_generation([-90.0, -70.0, -49.9, -80.0]) == 3      # 1-based, first pass only
+    assert escape_runs.escape_generation([-90.0, -50.0, -60.0]) is None          # -50 itself is not above
+    assert escape_runs.escape_generation([None, -10.0]) == 2                     # non-finite never counts
+    assert escape_runs.escape_generation([]) is None
+    assert escape_runs.escape_generation([-30.0, -20.0], level=-25.0) == 2
+    assert escape_runs.count_escapes([[-90, -40], [-90, -90], [-10], [-51]]) == (2, 4)
     # 20-step episodes: the level is -10, so a stuck -17.6 is no escape (the issue's CA)
-    assert escape.escape_generation([-17.98, -17.56], horizon=20) is None
-    assert escape.escape_generation([-17.98, -9.5], horizon=20) == 2
-    assert escape.count_escapes([[-17.6], [-8.4]], horizon=20) == (1, 2)
+    assert escape_runs.escape_generation([-17.98, -17.56], horizon=20) is None
+    assert escape_runs.escape_generation([-17.98, -9.5], horizon=20) == 2
+    assert escape_runs.count_escapes([[-17.6], [-8.4]], horizon=20) == (1, 2)
 
 
 # ---------------------------------------------------------------- the escape level
@@ -88,30 +90,30 @@ def test_wilson_interval_solves_the_score_equation():
     # The Wilson bounds are the two p with |k/n - p| = z sqrt(p (1 - p) / n).
     z = 1.96
     for k, n in [(3, 30), (15, 30), (1, 10), (29, 30)]:
-        lo, hi = escape.wilson_interval(k, n, z)
+        lo, hi = stats.wilson_interval(k, n, z)
         for p in (lo, hi):
             assert abs(k / n - p) == pytest.approx(z * np.sqrt(p * (1 - p) / n), rel=1e-9)
         assert lo < k / n < hi
-    assert escape.wilson_interval(0, 10)[0] == 0.0
-    assert escape.wilson_interval(0, 10)[1] == pytest.approx(z * z / (10 + z * z))
-    assert escape.wilson_interval(10, 10)[1] == 1.0
+    assert stats.wilson_interval(0, 10)[0] == 0.0
+    assert stats.wilson_interval(0, 10)[1] == pytest.approx(z * z / (10 + z * z))
+    assert stats.wilson_interval(10, 10)[1] == 1.0
 
 
 def test_freeze_step_on_hand_made_traces():
     t = np.zeros((6, 2))
-    assert escape.freeze_step(t) == 0                   # never moved
+    assert escape_runs.freeze_step(t) == 0                   # never moved
     t[1:] = [0.0, 0.1]
-    assert escape.freeze_step(t) == 1                   # one step, then stuck: the first-step trap
+    assert escape_runs.freeze_step(t) == 1                   # one step, then stuck: the first-step trap
     t[2:] = [0.05, 0.2]
-    assert escape.freeze_step(t) == 2
-    assert escape.freeze_step(np.cumsum(np.ones((6, 2)), axis=0)) == 5     # moving to the end
+    assert escape_runs.freeze_step(t) == 2
+    assert escape_runs.freeze_step(np.cumsum(np.ones((6, 2)), axis=0)) == 5     # moving to the end
 
 
 def test_paper_squares_are_the_same_draws_and_inside_the_box():
-    a, b = escape.paper_squares(30), escape.paper_squares(30)
+    a, b = escape_runs.paper_squares(30), escape_runs.paper_squares(30)
     assert np.array_equal(a, b) and a.shape == (30, 2) and np.abs(a).max() <= 0.1
-    assert not np.array_equal(a, escape.paper_squares(30, seed=1))
-    cells = escape.grid_squares(3)
+    assert not np.array_equal(a, escape_runs.paper_squares(30, seed=1))
+    cells = escape_runs.grid_squares(3)
     assert len(cells) == 9 and np.allclose(cells[0][2], [-0.1, -0.1]) and np.allclose(cells[-1][2], [0.1, 0.1])
 
 
@@ -184,7 +186,7 @@ def test_knn_weight_fn_archive_grows_with_theta_behaviours():
 
 # ---------------------------------------------------------------- adaptation
 def _tiny_cfg(*extra):
-    return escape.case_config(2, ["--generations", "4", "--horizon", "20", *extra])
+    return escape_runs.case_config(2, ["--generations", "4", "--horizon", "20", *extra])
 
 
 def test_evolve_constant_sigma_function_is_bit_identical_and_a_varying_one_is_not():
@@ -238,7 +240,7 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     r = json.load(open(out / "cell1_0_n_seed0.json"))
     assert r["square"] == [0.1, -0.1] and len(r["returns"]) == 2 and r["theta"] == "theta.npz"
     assert r["horizon"] == 20 and r["escape_level"] == -10.0
-    assert r["escape_generation"] == escape.escape_generation(r["returns"], horizon=20)
+    assert r["escape_generation"] == escape_runs.escape_generation(r["returns"], horizon=20)
     stamps = [os.path.getmtime(c) for c in cells]
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
