@@ -46,7 +46,7 @@ table() {  # table N FLAGS TAG=DIR ...: the command, then its table
   echo; echo "## Table VII: the robots at the paper's velocities, changes 0-9 x 3 seeds"
   echo; echo "Two views of each robot: ours (every adaptation generation) and as the paper aggregated"
   echo "(Swimmer: the first 100 generations minus 50; Hopper, HalfCheetah: the first 200, which is"
-  echo "all of ours: one column). While the set is being run, each cell's R x S says how much of it is in."
+  echo "all of ours: one column)."
   if [[ -d $p/caseswimmer && -d $p/casehopper && -d $p/casehalfcheetah ]]; then table 7 "$dev" $robots
   else echo; echo "(not run yet: \`bash reproduce/run_protocol.sh 7\`)"; fi
   echo; echo "## Table VII, the earlier set: the authors' velocity distribution, changes 0-9 x 1 seed"
