@@ -9,7 +9,7 @@ Each set is one claims.py command (SETS): the development set (changes 0-9 x 3 s
 runs every default and remedy was chosen on), the held-out set (changes 10-19 x 3 seeds:
 no default was chosen on them), the robots on the paper's velocities, and the robots on
 the authors' velocity distribution (10 x 1, the earlier set).  A set with no results files
-yet is named as such.  docs/report.md gets every line claims.py prints (block); README.md
+yet is named as such; one that lacks some of its runs (in progress) says so (incomplete).  docs/report.md gets every line claims.py prints (block); README.md
 a summary (summary): per group of sets one table, a row per claim, a column per set, each
 cell the verdict and the comparison that decides it.
 """
@@ -17,7 +17,8 @@ import os
 import subprocess
 import sys
 
-from reproduce import claims
+from names import METHOD_NAMES, case_name
+from reproduce import claims, resultset
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 P, A = "results/protocol", "results/locomotion/authors-10x1"
@@ -58,6 +59,29 @@ def collected(args):
         os.chdir(cwd)
 
 
+def incomplete(args):
+    """'' for a set that is complete, else a note naming what is missing: per column and
+    method present, the (change, seed) runs of --changes x --seeds it lacks (a set in
+    progress is not presented as the whole; sets without --changes/--seeds: '')."""
+    if "--changes" not in args or "--seeds" not in args:
+        return ""
+    lo, hi = map(int, args[args.index("--changes") + 1].split("-"))
+    seeds = int(args[args.index("--seeds") + 1])
+    short = []
+    for tag, d in (a.split("=", 1) for a in args if "=" in a and not a.startswith("table5=")):
+        if not os.path.isdir(os.path.join(ROOT, d)):
+            continue
+        rs = resultset.load(os.path.join(ROOT, d), changes=range(lo, hi + 1), seeds=seeds)
+        for m in METHOD_NAMES:
+            n = len({(resultset.run_of(r), r["seed"]) for r in rs if r["metric"] == m})
+            if 0 < n < (hi - lo + 1) * seeds:
+                short.append(f"{case_name(tag)} {METHOD_NAMES[m]} {n} of {(hi - lo + 1) * seeds}")
+    if not short:
+        return ""
+    return (f"incomplete (a run in progress?): {len(short)} method columns lack runs, e.g. "
+            + "; ".join(short[:3]))
+
+
 def claims_of(args):
     """claims.py's output for one set, or why there is none."""
     c = collected(args)
@@ -74,7 +98,8 @@ def block():
     """The whole generated block of docs/report.md, markers included."""
     parts = [BEGIN]
     for title, _, _, args in SETS:
-        parts += ["", f"**{title}**: {command(args)}", "", claims_of(args)]
+        note = incomplete(args)
+        parts += ["", f"**{title}**: {command(args)}" + (f" ({note})" if note else ""), "", claims_of(args)]
     return "\n".join(parts + ["", END])
 
 
@@ -104,6 +129,7 @@ def summary():
                 row.get(col, "-") if c else NOT_RUN for col, _, c in sets) + " |")
         if not rows and not cells:
             parts.append("| (no results yet) |" + f" {NOT_RUN} |" * len(sets))
+        parts += [f"\n{column}: {note}" for column, args, _ in sets if (note := incomplete(args))]
     return "\n".join(parts + ["", END])
 
 

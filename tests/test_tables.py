@@ -342,3 +342,16 @@ def test_the_readme_summary_has_a_row_per_claim_and_a_column_per_set():
     row = [line for line in text.splitlines() if line.startswith("| Case 1: IW-IES-Mix has the best")][0]
     assert row.count("|") == 4 and all(v in {"HELD", "NOT HELD", "UNDECIDED"}
                                        for v in (cell.split(":")[0].strip() for cell in row.split("|")[2:4]))
+
+
+def test_a_set_in_progress_is_named_as_incomplete(tmp_path):
+    from reproduce import verdicts
+    for run in (0, 1):
+        for s in (0, 1):
+            _result(tmp_path, "mix", run, run + 1000 * s, [-1.0, -1.0])
+    _result(tmp_path, "ca", 0, 0, [-2.0, -2.0])                      # CA: 1 of the 4 runs
+    args = ["--changes", "0-1", "--seeds", "2", f"1={tmp_path}"]
+    assert verdicts.incomplete(args) == "incomplete (a run in progress?): 1 method columns lack runs, e.g. Case 1 CA 1 of 4"
+    assert verdicts.incomplete(["--changes", "0-1", "--seeds", "1", f"1={tmp_path}"]) == "incomplete (a run in progress?): 1 method columns lack runs, e.g. Case 1 CA 1 of 2"
+    assert verdicts.incomplete(["--changes", "0-0", "--seeds", "1", f"1={tmp_path}"]) == ""      # change 0, seed 0: all there
+    assert verdicts.incomplete([f"1={tmp_path}"]) == ""                                           # no size declared
