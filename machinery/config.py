@@ -67,6 +67,8 @@ class Config:
                                   choices=[*BASELINES, "all"])
     universal_seed: Optional[int] = arg(None, "seed of the baselines' universal policy (default: "
                                         "--seed; the protocol gives seed s's to all its runs)")
+    universal_generations: Optional[int] = arg(None, "with --baseline: generations the universal policy "
+                                               "pre-trains (default: --generations, as the authors' scripts)")
     train_velocities: Optional[str] = arg(None, "robots, with --baseline: the goal velocities LO,HI "
                                           "the universal policy pre-trains over, U(LO, HI) (default: "
                                           "the authors' ranges, 0,0.5 Swimmer, 0.3,0.7 Hopper and HalfCheetah)")
@@ -233,6 +235,7 @@ def check_mode(cfg):
         mode = "a single run (no --table, --figure, --runs or --seeds)"
         needs = {"universal_seed": (cfg.baseline is not None, "--baseline"),
                  "train_velocities": (cfg.baseline is not None and cfg.case in ROBOTS, "a robot and --baseline"),
+                 "universal_generations": (cfg.baseline is not None, "--baseline"),
                  "compare": (cfg.metric in ("n", "qu", "mix") and cfg.baseline is None,
                              "one --metric n, qu or mix and no --baseline"),
                  "on_stale": (cfg.resume, "--resume")}
@@ -275,6 +278,8 @@ def validate(cfg):
         v = getattr(cfg, name)
         if v is not None and not (math.isfinite(v) and v >= 0):
             fail(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+    if cfg.universal_generations is not None and cfg.universal_generations < 1:
+        fail(f"--universal-generations must be a positive integer, got {cfg.universal_generations}")
     if cfg.train_velocities is not None:
         train_range(cfg.train_velocities)               # fails on anything but LO,HI, 0 <= LO < HI
     if cfg.discrepancy and cfg.case != "1":

@@ -32,7 +32,7 @@ IWIES = ("pretrain_generations", "fitness")
 WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
             "delta_rho_n", "delta_rho_q")
 NOVELTY = ("novelty_ref",)         # -N and -Mix only; added after format 2: a file without it had "old"
-LATER_BASELINE = ("train_velocities",)   # the baselines'; added later: a file without it had the default
+LATER_BASELINE = ("train_velocities", "universal_generations")   # the baselines'; added later: a file without them had the defaults
 
 
 def settings(cfg, method):
@@ -169,12 +169,14 @@ def tag(cfg):
 
 def run_baseline(cfg, method, make_env, record, log):
     """A baseline of baselines.py: its universal policy, pre-trained over the distribution
-    for --generations at --pretrain-lr (cached), is transferred to each new environment
+    for --universal-generations (default --generations) at --pretrain-lr (over
+    --train-velocities on the robots; cached), is transferred to each new environment
     M_2, ..., M_{K+1} in turn (every change starts again from the universal policy), with
     --generations at --lr, the same noise keys as IW-IES's adaptation.  The universal
     policy depends on --universal-seed (default --seed) only, not on the environments."""
     useed = cfg.seed if cfg.universal_seed is None else cfg.universal_seed
     box = train_range(cfg.train_velocities) if cfg.train_velocities else None
+    ucfg = dataclasses.replace(cfg, generations=cfg.universal_generations or cfg.generations)
     stream = (useed, 10 + baselines.BASELINES.index(method.name), 0)
     with pool.Evaluator(method.env_factory(make_env), cfg.workers, cfg.start_method,
                        policy=method.policy, pool=cfg.pool) as ev:
@@ -182,11 +184,11 @@ def run_baseline(cfg, method, make_env, record, log):
             theta = method.init_theta(ev.env, np.random.default_rng(list(stream)))
             sampler = baselines.train_sampler(cfg.case, ev.env, cfg.discrepancy, box)
             theta, returns = method.pretrain(ev, theta, baselines.task_stream(sampler, cfg.pop, stream),
-                                             cfg, stream, progress(cfg, f"{method.label} pre-train",
-                                                                   cfg.generations, log))
+                                             ucfg, stream, progress(cfg, f"{method.label} pre-train",
+                                                                    ucfg.generations, log))
             return dict(theta=theta, returns=np.array(returns))
         key = dict(baseline=method.name, case=cfg.case, discrepancy=cfg.discrepancy, seed=useed,
-                   pop=cfg.pop, sigma=cfg.sigma, horizon=cfg.horizon, generations=cfg.generations,
+                   pop=cfg.pop, sigma=cfg.sigma, horizon=cfg.horizon, generations=ucfg.generations,
                    lr=cfg.pretrain_lr, version=1)
         if cfg.case in ROBOTS:        # the distribution it trains over ('paper' draws as 'authors')
             key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)

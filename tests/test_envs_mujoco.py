@@ -167,3 +167,26 @@ def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp
     p = run("b", "--resume")                                        # a resume with the default range refuses b's file
     assert p.returncode == 2 and "train_velocities" in p.stderr, p.stderr
     assert "universal policy loaded" in run("c", "--train-velocities", "0.8,0.9").stdout
+
+
+def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp_path):
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+    def run(out, *extra):
+        return subprocess.run([sys.executable, "run.py", "--case", "hopper", "--baseline", "robust", "--generations", "2",
+                               "--pop", "2", "--horizon", "5", "--workers", "1", "--log-every", "1", "--cache",
+                               str(tmp_path / "cache"), "--out", str(tmp_path / out), *extra],
+                              cwd=root, capture_output=True, text=True, timeout=120)
+    p = run("a", "--universal-generations", "3")
+    assert p.returncode == 0, p.stderr
+    import re
+    assert re.findall(r"pre-train\s*\| gen\s+\d+/(\d+)", p.stdout) == ["3"] * 3, p.stdout      # gens 1, 2, 3 of 3
+    with open(tmp_path / "a" / "casehopper_robust_change1_seed0.json") as fh:
+        r = json.load(fh)
+    assert r["settings"]["universal_generations"] == 3 and len(r["returns"]) == 2      # adaptation: --generations
+    p = run("b")                                                    # the default (2): its own policy
+    assert p.returncode == 0 and "universal policy loaded" not in p.stdout
+    assert re.findall(r"pre-train\s*\| gen\s+\d+/(\d+)", p.stdout) == ["2"] * 2, p.stdout
+    assert "universal policy loaded" in run("c", "--universal-generations", "3").stdout

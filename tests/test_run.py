@@ -35,6 +35,7 @@ def load(out, case, metric, change=1, seed=0):
     ["--case", "hopper", "--baseline", "robust", "--train-velocities", "0.9,0.8"],
     ["--case", "hopper", "--baseline", "robust", "--train-velocities", "0.5"],
     ["--case", "1", "--baseline", "robust", "--train-velocities", "0,1"], ["--table", "7", "--train-velocities", "0,1"],
+    ["--case", "1", "--baseline", "robust", "--universal-generations", "0"], ["--case", "1", "--universal-generations", "5"],
 ])
 def test_bad_input_one_line_and_exit_2(args, tmp_path):
     p = cli(*args, "--out", str(tmp_path), timeout=30)
