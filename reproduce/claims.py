@@ -69,8 +69,9 @@ def distance(d, se):
 
 def compare(results, a, b, key):
     """The Part "a beats b": the paired difference over changes, decided."""
-    d, se, n = stats.paired_difference(results, a, b, key)
-    seeds = stats.seeds_per_change(stats.common_files(results, a, b, key), a)
+    common = stats.common_files(results, a, b, key)          # the runs the difference pairs
+    d, se, n = stats.paired_difference(common, a, b, key)
+    seeds = stats.seeds_per_change(common, a)
     diff = f"{METHOD_NAMES[a]} - {METHOD_NAMES[b]} {d:+.2f} +- {se:.2f}"
     return Part(decide(d, se), f"{diff} ({n} changes x {seeds})", f"{diff} ({n}x{seeds})", distance(d, se))
 

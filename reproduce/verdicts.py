@@ -9,10 +9,12 @@ Each set is one claims.py command (SETS): the development set (changes 0-9 x 3 s
 runs every default and remedy was chosen on), the held-out set (changes 10-19 x 3 seeds:
 no default was chosen on them), the robots on the paper's velocities, and the robots on
 the authors' velocity distribution (10 x 1, the earlier set).  A set with no results files
-yet is named as such; one that lacks some of its runs (in progress) says so (incomplete).  docs/report.md gets every line claims.py prints (block); README.md
-a summary (summary): per group of sets one table, a row per claim, a column per set, each
-cell the verdict and the comparison that decides it.
+yet is named as such; one that lacks some of its runs (in progress) says so (incomplete).
+docs/report.md gets every line claims.py prints (block); README.md a summary (summary):
+per group of sets one table, a row per claim, a column per set, each cell the verdict and
+the comparison that decides it.
 """
+import functools
 import os
 import subprocess
 import sys
@@ -43,6 +45,14 @@ END = "<!-- verdicts: end -->"
 NOT_RUN = "not run yet: no results directory"
 
 
+def once(f):
+    """f(args), computed once per args in this process: block() and summary() read the same
+    sets, and the files do not change while the blocks are written."""
+    memo = functools.lru_cache(maxsize=None)(lambda args: f(list(args)))
+    return functools.wraps(f)(lambda args: memo(tuple(args)))
+
+
+@once
 def collected(args):
     """claims.Claims of one set, or None when none of its directories exists yet."""
     present = [a for a in args if "=" in a and os.path.isdir(os.path.join(ROOT, a.split("=", 1)[1]))]
@@ -59,6 +69,7 @@ def collected(args):
         os.chdir(cwd)
 
 
+@once
 def incomplete(args):
     """'' for a set that is complete, else a note naming what is missing: per column and
     method present, the (change, seed) runs of --changes x --seeds it lacks (a set in
