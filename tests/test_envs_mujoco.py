@@ -1,6 +1,10 @@
 """envs_mujoco.py: the Gymnasium API, sizes, the reward formula, termination, behaviour."""
+import functools
 import json
 import os
+import re
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -13,6 +17,15 @@ from machinery import pool
 
 SIZES = {"swimmer": (8, 2), "hopper": (11, 3), "halfcheetah": (20, 6)}
 ROBOTS = list(SIZES)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def tiny_robust(tmp_path, out, *extra):
+    """run.py: Hopper's Robust at a tiny size into tmp_path/out, the universal policies cached in tmp_path/cache."""
+    return subprocess.run([sys.executable, "run.py", "--case", "hopper", "--baseline", "robust", "--generations", "2",
+                           "--pop", "2", "--horizon", "5", "--workers", "1", "--log-every", "1", "--cache",
+                           str(tmp_path / "cache"), "--out", str(tmp_path / out), *extra],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
 
 
 @pytest.mark.parametrize("robot", SIZES)
@@ -131,12 +144,9 @@ def test_paper_velocities_run_r_takes_the_rth_selected_row(robot):
 
 
 def test_a_robot_run_records_the_paper_velocity_of_its_env_seed(tmp_path):
-    import subprocess
-    import sys
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     p = subprocess.run([sys.executable, "run.py", "--case", "hopper", "--metric", "ca", "--env-seed", "3",
                         "--pretrain-generations", "1", "--generations", "1", "--pop", "2", "--horizon", "5",
-                        "--workers", "1", "--quiet", "--out", str(tmp_path)], cwd=root, capture_output=True,
+                        "--workers", "1", "--quiet", "--out", str(tmp_path)], cwd=ROOT, capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     with open(tmp_path / "casehopper_ca_change1_seed0.json") as fh:
@@ -145,18 +155,11 @@ def test_a_robot_run_records_the_paper_velocity_of_its_env_seed(tmp_path):
 
 
 def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp_path):
-    import subprocess
-    import sys
     import baselines
     sampler = baselines.train_sampler("hopper", None, box=((0.8,), (0.9,)))
     drawn = [float(sampler(np.random.default_rng(k))[0]) for k in range(100)]
     assert 0.8 <= min(drawn) and max(drawn) <= 0.9 and max(drawn) - min(drawn) > 0.05
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-    def run(out, *extra):
-        return subprocess.run([sys.executable, "run.py", "--case", "hopper", "--baseline", "robust", "--generations", "2",
-                               "--pop", "2", "--horizon", "5", "--workers", "1", "--cache", str(tmp_path / "cache"),
-                               "--out", str(tmp_path / out), *extra], cwd=root, capture_output=True, text=True, timeout=120)
+    run = functools.partial(tiny_robust, tmp_path)
     assert run("a").returncode == 0
     p = run("b", "--train-velocities", "0.8,0.9")
     assert p.returncode == 0, p.stderr
@@ -170,18 +173,9 @@ def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp
 
 
 def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp_path):
-    import subprocess
-    import sys
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-    def run(out, *extra):
-        return subprocess.run([sys.executable, "run.py", "--case", "hopper", "--baseline", "robust", "--generations", "2",
-                               "--pop", "2", "--horizon", "5", "--workers", "1", "--log-every", "1", "--cache",
-                               str(tmp_path / "cache"), "--out", str(tmp_path / out), *extra],
-                              cwd=root, capture_output=True, text=True, timeout=120)
+    run = functools.partial(tiny_robust, tmp_path)
     p = run("a", "--universal-generations", "3")
     assert p.returncode == 0, p.stderr
-    import re
     assert re.findall(r"pre-train\s*\| gen\s+\d+/(\d+)", p.stdout) == ["3"] * 3, p.stdout      # gens 1, 2, 3 of 3
     with open(tmp_path / "a" / "casehopper_robust_change1_seed0.json") as fh:
         r = json.load(fh)
