@@ -72,6 +72,12 @@ def identity(r):
     return case_key(r), r["metric"], r.get("change", 1), r["seed"], run_of(r)
 
 
+def run_key(r):
+    """Which run of a set a file belongs to, whatever its method: identity without the
+    method (the files of two methods with one run_key are a pair)."""
+    return case_key(r), r.get("change", 1), r["seed"], run_of(r)
+
+
 def case_key(r):
     """A results file's table column: its case, or '1-disc' for the discrepancy study."""
     return r["case"] + ("-disc" if r.get("discrepancy") else "")

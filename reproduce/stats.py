@@ -15,7 +15,7 @@ import numpy as np
 import envs_nav
 from machinery.experiment import saved_settings
 from names import PAPER
-from reproduce.resultset import Refused, run_of
+from reproduce.resultset import Refused, run_key, run_of
 
 
 def mean_se(xs):
@@ -71,8 +71,6 @@ def escapes(results, method, level=None):
 # each robot cell is the mean of the first `cutoff` generations, then shifted; their
 # navigation cells cut at the full length (200, 1000, 500) with no shift, as ours.
 PAPER_VIEW = {"swimmer": (100, -50.0), "hopper": (200, 0.0), "halfcheetah": (200, 0.0)}
-
-
 
 
 def value(r, view="ours"):
@@ -160,10 +158,9 @@ def common_files(results, a, b, key=lambda r: r["average_return"]):
     what a paired difference pairs (an unequal set, e.g. a protocol still running, is cut
     to its common part)."""
     def runs(m):
-        return {(run_of(r), r.get("change", 1), r["seed"]) for r in results if r["metric"] == m and key(r) is not None}
+        return {run_key(r) for r in results if r["metric"] == m and key(r) is not None}
     both = runs(a) & runs(b)
-    return [r for r in results if r["metric"] in (a, b) and key(r) is not None
-            and (run_of(r), r.get("change", 1), r["seed"]) in both]
+    return [r for r in results if r["metric"] in (a, b) and key(r) is not None and run_key(r) in both]
 
 
 def paired_difference(results, a, b, key=lambda r: r["average_return"]):

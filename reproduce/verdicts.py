@@ -84,7 +84,7 @@ def incomplete(args):
             continue
         rs = resultset.load(os.path.join(ROOT, d), changes=range(lo, hi + 1), seeds=seeds)
         for m in METHOD_NAMES:
-            n = len({(resultset.run_of(r), r["seed"]) for r in rs if r["metric"] == m})
+            n = len({resultset.run_key(r) for r in rs if r["metric"] == m})
             if 0 < n < (hi - lo + 1) * seeds:
                 short.append(f"{case_name(tag)} {METHOD_NAMES[m]} {n} of {(hi - lo + 1) * seeds}")
     if not short:
