@@ -30,6 +30,10 @@ from names import BASELINE_NAMES, BASELINES
 # (puddles clear of start and goal), goal velocities in the authors' ranges.
 TRAIN = {"1": ((-0.5, -0.5), (0.5, 0.5)), "2": ((-0.5, -0.5), (0.5, 0.5)), "3": None,
          "swimmer": ((0.0,), (0.5,)), "hopper": ((0.3,), (0.7,)), "halfcheetah": ((0.3,), (0.7,))}
+# The authors' env files give each baseline its own range, toggled by hand (a comment names
+# the baseline): where it is not TRAIN's, here.  --train-velocities authors takes these.
+AUTHORS_TRAIN = {"hopper": {"so-cma": ((0.5,), (1.0,))},
+                 "halfcheetah": {"hist": ((0.45,), (0.55,)), "so-cma": ((0.5,), (2.0,))}}
 FIRST_QUADRANT, THIRD_QUADRANT = ((0.0, 0.0), (0.5, 0.5)), ((-0.5, -0.5), (0.0, 0.0))
 
 # Where SO-CMA searches the feature mu (docs/paper-notes.md, the baselines).
@@ -45,6 +49,11 @@ def train_sampler(case, env, discrepancy=False, box=None):
         return env.sample_task
     lo, hi = map(np.array, box)
     return lambda rng: rng.uniform(lo, hi)
+
+
+def authors_train(case, method):
+    """The box a baseline's universal policy pre-trains over in the authors' env files."""
+    return AUTHORS_TRAIN.get(case, {}).get(method, TRAIN[case])
 
 
 def discrepancy_tasks(rng, changes):
@@ -113,11 +122,12 @@ def _feature_episode(env, shared, mu):
 
 
 def so_cma_search(evaluator, theta, task, generations, bounds, seed_key, popsize=16,
-                  sigma0=0.05, progress=None):
+                  sigma0=0.05, progress=None, start="varied"):
     """SO-CMA's transfer: CMA-ES over mu in `bounds` (lo, hi per coordinate, or one pair
     for all), x0 = 0, one ask/tell per generation, a candidate's fitness the return of one
     episode.  A 1-D mu is searched as 2-D with a coordinate the policy never sees: pycma
     4.6 cannot run a bounded 1-D problem (its `tell` raises), as the authors found too.
+    start: nes.evolve's (which episode start each generation's candidates share).
     Returns the mean return of the candidates per generation (the paper's curve) and the
     best mu seen."""
     import cma
@@ -129,10 +139,11 @@ def so_cma_search(evaluator, theta, task, generations, bounds, seed_key, popsize
         "popsize": popsize, "bounds": [list(lo_n), list(hi_n)], "verbose": -9,
         "seed": 1 + nes.hash_key(tuple(seed_key)) % (2 ** 31 - 1)})
     returns, best = [], (-np.inf, None)
+    episode = nes.start_seeds(seed_key, start)
     for g in range(generations):
         X = es.ask()
         mus = [np.asarray(x[:dim]) for x in X]
-        R = np.array(evaluator.map(_feature_episode, (theta, task, nes.reset_seed(seed_key, g)), mus))
+        R = np.array(evaluator.map(_feature_episode, (theta, task, episode(g)), mus))
         Qu = weights.quality(R)                                  # non-finite: the worst return
         es.tell(X, list(-Qu))                                    # pycma minimises
         k = int(np.argmax(Qu))
@@ -297,7 +308,7 @@ class Robust:
     def transfer(self, evaluator, theta, task, cfg, seed_key, progress=None):
         """Fine-tune in the new environment: the unperturbed theta's return per generation."""
         return nes.evolve(evaluator, theta, task, cfg.generations, cfg.lr, cfg.sigma, cfg.pop,
-                          seed_key, hook=nes.reporting(progress))[1]
+                          seed_key, hook=nes.reporting(progress), start=getattr(cfg, "episode_start", "varied"))[1]
 
 
 class Hist(Robust):
@@ -320,7 +331,7 @@ class SOCMA(Robust):
 
     def transfer(self, evaluator, theta, task, cfg, seed_key, progress=None):
         return so_cma_search(evaluator, theta, task, cfg.generations, FEATURE_BOUNDS[cfg.case],
-                             seed_key, popsize=cfg.pop, progress=progress)[0]
+                             seed_key, popsize=cfg.pop, progress=progress, start=getattr(cfg, "episode_start", "varied"))[0]
 
 
 class ESMAML(Robust):

@@ -12,11 +12,16 @@ shapes) or leaves [-1, 1]^2, so no step can tunnel through a corner.
                           goal move in [-0.5, 0.5]^2.
 
 A task is a numpy vector (the environment feature SO-CMA uses): the goal, the square's
-centre, or the three puddle centres followed by the goal.  The behaviour of an episode,
+centre, or the three puddle centres followed by the goal.  Besides drawing tasks, each
+case has the authors' own: their M_1 and the ten new environments of their tasks.npy
+(data/authors-tasks, authors_task), and Case III their puddle rule (puddle_rule="point":
+only the new point is tested, so a step may cut a puddle's edge).  The behaviour of an episode,
 eq. (19), is the (H, 2) trace of positions before each step, start included, padded with
 the last position after early termination.
 """
+import functools
 import math
+import os
 
 import gymnasium
 import numpy as np
@@ -25,6 +30,13 @@ import pymunk
 BOUND = 0.1              # action bound
 CTRL_COST = 0.05         # weight of ||a||^2 in the reward
 GOAL_TOL = 0.01          # |x - gx| < GOAL_TOL and |y - gy| < GOAL_TOL ends the episode
+AUTHORS_TASKS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "authors-tasks")
+
+
+@functools.lru_cache(maxsize=None)
+def authors_rows(name):
+    """The rows of data/authors-tasks/NAME.txt (the authors' saves/NAME/tasks.npy as text)."""
+    return np.loadtxt(os.path.join(AUTHORS_TASKS, f"{name}.txt"), ndmin=2)
 
 
 class NavEnv(gymnasium.Env):
@@ -32,6 +44,8 @@ class NavEnv(gymnasium.Env):
 
     start = np.zeros(2)
     task_dim = 2
+    authors_file = None      # data/authors-tasks/<authors_file>.txt: their new environments
+    authors_m1 = None        # their M_1's task
     _filter = pymunk.ShapeFilter()
 
     def __init__(self, horizon=100):
@@ -49,6 +63,11 @@ class NavEnv(gymnasium.Env):
 
     def sample_task(self, rng):
         raise NotImplementedError
+
+    def authors_task(self, i):
+        """Row i (mod 10) of the authors' new environments: run r's change k is row r + k - 1."""
+        rows = authors_rows(self.authors_file)
+        return rows[i % len(rows)].copy()
 
     def set_task(self, task):
         task = np.array(task, dtype=float)
@@ -107,6 +126,8 @@ class NavEnv(gymnasium.Env):
 class GoalNav(NavEnv):
     """Case I: the goal moves (the reward function changes)."""
 
+    authors_file, authors_m1 = "navi_v1", np.array([0.25, 0.25])
+
     def sample_task(self, rng):
         return rng.uniform(-0.5, 0.5, size=2)
 
@@ -120,6 +141,7 @@ class ObstacleNav(NavEnv):
     start = np.array([0.0, -0.5])
     goal_pos = (0.0, 0.5)
     half = 0.3
+    authors_file, authors_m1 = "navi_v2", np.array([0.5, 0.5])
 
     def original_task(self, rng):
         """The authors' original environment: the square off the straight path."""
@@ -142,6 +164,15 @@ class PuddleNav(NavEnv):
     radii = (0.1, 0.15, 0.2)
     task_dim = 8
     margin = 0.05        # no puddle comes closer than this to the start or the goal
+    authors_file = "navi_v3"
+    authors_m1 = np.array([-0.25, 0.25, 0.0, -0.25, 0.25, -0.25, 0.5, 0.5])
+    PUDDLE_RULES = ("segment", "point")
+
+    def __init__(self, horizon=100, puddle_rule="segment"):
+        if puddle_rule not in self.PUDDLE_RULES:
+            raise ValueError(f"puddle_rule must be one of {self.PUDDLE_RULES}, got {puddle_rule!r}")
+        self.puddle_rule = puddle_rule
+        super().__init__(horizon)
 
     def sample_task(self, rng):
         while True:      # rejection sampling: start and goal stay outside every puddle
@@ -154,8 +185,18 @@ class PuddleNav(NavEnv):
 
     def _build(self, task):
         self.goal = float(task[6]), float(task[7])
-        for c, r in zip(task[:6].reshape(3, 2), self.radii):
-            self.space.add(pymunk.Circle(self.space.static_body, r, (c[0], c[1])))
+        self.puddles = [(float(c[0]), float(c[1]), r) for c, r in zip(task[:6].reshape(3, 2), self.radii)]
+        for cx, cy, r in self.puddles:
+            self.space.add(pymunk.Circle(self.space.static_body, r, (cx, cy)))
+
+    def blocked(self, x0, y0, x1, y1):
+        """'segment': NavEnv's rule.  'point' (the authors' check_puddle): the move is
+        refused when the new point is on or past the box's edge or on or inside a puddle."""
+        if self.puddle_rule == "segment":
+            return super().blocked(x0, y0, x1, y1)
+        if not (-1.0 < x1 < 1.0 and -1.0 < y1 < 1.0):      # also True for NaN
+            return True
+        return any(math.hypot(x1 - cx, y1 - cy) <= r for cx, cy, r in self.puddles)
 
 
 ESCAPE_MIN_HORIZON = 20         # shorter episodes have no escape level (escape_level)
@@ -191,8 +232,13 @@ def escape_level(horizon):
 CASES = {1: GoalNav, 2: ObstacleNav, 3: PuddleNav}
 
 
-def make(case, horizon=100):
-    """The navigation environment of `case` (1, 2 or 3) with horizon H."""
+def make(case, horizon=100, puddle_rule="segment"):
+    """The navigation environment of `case` (1, 2 or 3) with horizon H (Case III: and
+    PuddleNav's puddle rule)."""
     if case not in CASES:
         raise ValueError(f"unknown navigation case {case!r}; choose from {sorted(CASES)}")
+    if case == 3:
+        return PuddleNav(horizon, puddle_rule)
+    if puddle_rule != "segment":
+        raise ValueError(f"puddle_rule is Case III's, not case {case}'s")
     return CASES[case](horizon)

@@ -157,6 +157,17 @@ def perturbation(key, d):
     return table[offset:offset + d]
 
 
+START = ("varied", "fixed")
+
+
+def start_seeds(seed_key, start="varied"):
+    """g -> the env.reset seed of generation g's episodes: reset_seed(seed_key, g) ('varied'),
+    or generation 0's for every g ('fixed')."""
+    if start not in START:
+        raise ValueError(f"unknown episode start {start!r}; choose from {START}")
+    return (lambda g: reset_seed(seed_key, 0)) if start == "fixed" else (lambda g: reset_seed(seed_key, g))
+
+
 def generation_keys(seed_key, g, pop):
     """The m/2 keys of generation g: pair k uses perturbation(seed_key + (g, k))."""
     return [tuple(seed_key) + (g, k) for k in range(pop // 2)]
@@ -185,7 +196,7 @@ def rollout(env, theta, seed=None, policy=mlp_policy):
 
 # ---------------------------------------------------------------- Algorithm 1
 def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
-           weight_fn=None, fitness="utility", hook=None):
+           weight_fn=None, fitness="utility", hook=None, start="varied"):
     """Algorithm 1 (the incremental framework's inner loop): `generations` generations of
     (instance-weighted) NES from theta on `task`.  Each evaluates theta and its m/2
     antithetic pairs, turns the returns into fitness, weights the instances and steps
@@ -200,6 +211,9 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     printed; a non-finite one counts as the worst, weights.quality's rule).
     seed_key: a tuple of ints (generation_keys; every episode of generation g starts from
     env.reset(seed=reset_seed(seed_key, g))).
+    start: 'varied' (as just said) or 'fixed' (every generation's episodes start from
+    generation 0's state: one start per run, as the authors' forked rollouts, whose env
+    RNG never advances; a navigation episode starts at one place either way).
     hook(g, info): after each generation's step, for whoever watches (progress lines,
     pictures, the escape study), info = dict(theta (before the step), r_theta, f (m,)
     returns, u (m,) fitness, w, b, eps, sigma, grad (eq. (13))); it may raise to stop.
@@ -207,12 +221,13 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
     the final behaviour."""
     if pop % 2 or pop <= 0:
         raise ValueError(f"population must be even and positive, got {pop}")
+    episode = start_seeds(seed_key, start)
     returns = []
     for g in range(generations):
         keys = generation_keys(seed_key, g, pop)
         tasks = task(g) if callable(task) else task
         s = sigma(g) if callable(sigma) else sigma
-        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, s, reset_seed(seed_key, g))
+        r_theta, _, f, b = evaluator.evaluate(theta, tasks, keys, s, episode(g))
         if not np.isfinite(f).all():
             warnings.warn(f"generation {g}: {(~np.isfinite(f)).sum()} instance(s) returned a "
                           "non-finite return; ranked worst", RuntimeWarning, stacklevel=2)
@@ -226,7 +241,7 @@ def evolve(evaluator, theta, task, generations, lr, sigma, pop, seed_key,
             hook(g, dict(theta=before, r_theta=float(r_theta), f=f, u=u, w=w, b=b, eps=eps,
                          sigma=s, grad=grad))
     final = task(generations)[:1] if callable(task) else task
-    _, b_final, _, _ = evaluator.evaluate(theta, final, [], 0.0, reset_seed(seed_key, generations))
+    _, b_final, _, _ = evaluator.evaluate(theta, final, [], 0.0, episode(generations))
     return theta, returns, b_final
 
 
@@ -289,5 +304,5 @@ def iwies(evaluator, tasks, metric, hp, seed, start=None, hook=None,
         weight_fn = make_weight_fn(metric, b_ref, hp)       # w from b(pi_theta*_k): eqs. (14)-(18)
         theta, returns, b = evolve(                         # NES with eq. (13), from theta*_k
             evaluator, theta, tasks[k], hp.generations, hp.lr, hp.sigma, hp.pop, (seed, 1, k),
-            weight_fn, hp.fitness, hook and hook(k))
+            weight_fn, hp.fitness, hook and hook(k), getattr(hp, "episode_start", "varied"))
         yield k, theta, returns, b                          # theta*_{k+1} and b(pi_theta*_{k+1})

@@ -70,8 +70,21 @@ class Config:
     universal_generations: Optional[int] = arg(None, "with --baseline: generations the universal policy "
                                                "pre-trains (default: --generations, as the authors' scripts)")
     train_velocities: Optional[str] = arg(None, "robots, with --baseline: the goal velocities LO,HI "
-                                          "the universal policy pre-trains over, U(LO, HI) (default: "
-                                          "the authors' ranges, 0,0.5 Swimmer, 0.3,0.7 Hopper and HalfCheetah)")
+                                          "the universal policy pre-trains over, U(LO, HI), or authors "
+                                          "(the range the authors' env file gives each baseline: Hopper's "
+                                          "SO-CMA 0.5,1.0, HalfCheetah's Hist 0.45,0.55 and SO-CMA 0.5,2.0, "
+                                          "the others as the default) (default: 0,0.5 Swimmer, 0.3,0.7 "
+                                          "Hopper and HalfCheetah for every baseline)")
+    episode_start: str = arg("varied", "robots: where the fine-tuning episodes start: varied (a new "
+                             "initial-state noise each generation, shared by its population) or fixed "
+                             "(one start state per run, drawn once, as the authors' forked rollouts; "
+                             "pre-training stays varied)", choices=["varied", "fixed"])
+    tasks: str = arg("drawn", "navigation: the new environments: drawn (M_1 and each change from "
+                     "--env-seed) or authors (run r's change k is row r + k - 1 (mod 10) of the "
+                     "authors' tasks.npy, M_1 theirs: data/authors-tasks)", choices=["drawn", "authors"])
+    puddle_rule: str = arg("segment", "Case III: segment (a move is refused when its segment touches a "
+                           "puddle) or point (the authors': only when the new point lies in one)",
+                           choices=["segment", "point"])
     discrepancy: bool = arg(False, "Table III (Case I only): the original goal and the "
                             "baselines' training goals in the first quadrant, new goals in the third")
     seed: int = arg(0, "seed of the ES noise and of the initial theta")
@@ -211,9 +224,15 @@ def is_protocol(cfg):
 # without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.
 PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
            "fitness", "schedule", "mixing", "distance", "novelty_ref", "rho_n", "rho_q", "decay_n", "decay_q",
-           "delta_rho_n", "delta_rho_q", "goal_velocities", "start_method")
+           "delta_rho_n", "delta_rho_q", "goal_velocities", "start_method", "train_velocities",
+           "universal_generations", "episode_start", "tasks", "puddle_rule")
 PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
 ONE_CASE = ("case", "metric", "baseline", "discrepancy")
+# Flags that apply to some cases only: (name, cases, what the message calls them).
+APPLIES = (("goal_velocities", ROBOTS, "the robots"),
+           ("episode_start", ROBOTS, "the robots (a navigation episode always starts at one place)"),
+           ("tasks", ("1", "2", "3"), "the navigation cases"),
+           ("puddle_rule", ("3",), "Case III (the puddles)"))
 SEED_LIMIT = 2 ** 63        # seeds are hashed as 64-bit ints (nes.hash_key): larger ones would wrap
 
 
@@ -242,8 +261,12 @@ def check_mode(cfg):
         for name, (ok, what) in needs.items():
             if name in cfg.given and not ok:
                 fail(f"{flag(name)} applies only with {what}")
-    if "goal_velocities" in cfg.given and cfg.case not in ROBOTS and not (cfg.table or cfg.figure):
-        fail(f"--goal-velocities applies only to the robots, not case {cfg.case}")
+    one_case = not (cfg.table or cfg.figure)
+    for name, cases, what in APPLIES:
+        if name in cfg.given and one_case and cfg.case not in cases:
+            fail(f"{flag(name)} applies only to {what}, not case {cfg.case}")
+    if "tasks" in cfg.given and cfg.discrepancy:
+        fail("--tasks applies to the new environments of Tables IV and VI, not --discrepancy's (Table III)")
     if ("novelty_ref" in cfg.given and not (cfg.table or cfg.figure)
             and cfg.metric not in ("n", "mix", "all")):
         fail(f"--novelty-ref applies only to -N and -Mix (--metric n, mix or all), not --metric {cfg.metric}")
@@ -302,11 +325,14 @@ def validate(cfg):
 
 
 def train_range(text):
-    """--train-velocities LO,HI as ((LO,), (HI,)), the box baselines.train_sampler draws from."""
+    """--train-velocities LO,HI as ((LO,), (HI,)), the box baselines.train_sampler draws from
+    ('authors': the name of the authors' per-baseline set, baselines.AUTHORS_TRAIN)."""
+    if text == "authors":
+        return text
     try:
         lo, hi = (float(v) for v in text.split(","))
     except ValueError:
-        fail(f"--train-velocities must be LO,HI (two numbers), got {text!r}")
+        fail(f"--train-velocities must be LO,HI (two numbers) or authors, got {text!r}")
     if not (math.isfinite(hi) and 0 <= lo < hi):
         fail(f"--train-velocities must have 0 <= LO < HI, got {text!r}")
     return (lo,), (hi,)

@@ -33,6 +33,8 @@ WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "deca
             "delta_rho_n", "delta_rho_q")
 NOVELTY = ("novelty_ref",)         # -N and -Mix only; added after format 2: a file without it had "old"
 LATER_BASELINE = ("train_velocities", "universal_generations")   # the baselines'; added later: a file without them had the defaults
+# Added later, for the cases they apply to (config.APPLIES): a file without them had the defaults.
+LATER_CASE = {"episode_start": ROBOTS, "tasks": ("1", "2", "3"), "puddle_rule": ("3",)}
 
 
 def settings(cfg, method):
@@ -43,6 +45,7 @@ def settings(cfg, method):
     names = COMMON + (("universal_seed", *LATER_BASELINE) if method in baselines.BASELINES else
                       IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ())
                       + (NOVELTY if method in ("n", "mix") else ()))
+    names += tuple(name for name, cases in LATER_CASE.items() if get("case") in cases)
     out = {name: get(name) for name in names}
     for name in ("env_seed", "universal_seed"):         # None means: --seed
         if name in out and out[name] is None:
@@ -55,6 +58,7 @@ def saved_settings(r):
     if not r.get("settings"):
         return settings(r.get("config", {}), r["metric"])
     added = NOVELTY if r["metric"] in ("n", "mix") else LATER_BASELINE if r["metric"] in baselines.BASELINES else ()
+    added += tuple(name for name, cases in LATER_CASE.items() if r["settings"].get("case") in cases)
     return {**{k: DEFAULTS[k] for k in added}, **r["settings"]}
 
 
@@ -141,22 +145,26 @@ def plot_curves(path, cfg, curves):
         plt.close(fig)
 
 
-def env_factory(case, horizon, velocities="authors"):
+def env_factory(case, horizon, velocities="authors", puddle_rule="segment"):
     """A picklable callable that builds the environment of `case` (workers call it too);
-    velocities: the robots' goal-velocity distribution (--goal-velocities)."""
+    velocities: the robots' goal-velocity distribution (--goal-velocities); puddle_rule:
+    Case III's (--puddle-rule)."""
     if case in ROBOTS:
         import envs_mujoco          # only the robots need mujoco
         return functools.partial(envs_mujoco.make, case, horizon, velocities)
-    return functools.partial(envs_nav.make, int(case), horizon)
+    return functools.partial(envs_nav.make, int(case), horizon, puddle_rule)
 
 
 def draw_tasks(cfg, env):
     """[task of M_1, ..., task of M_{K+1}] from --env-seed (default --seed).  The robots'
-    'paper' velocities are no draw: run r's change k is the paper's run r + k - 1."""
+    'paper' velocities are no draw: run r's change k is the paper's run r + k - 1; nor are
+    the authors' navigation tasks (--tasks authors): their M_1, then row r + k - 1."""
     run = cfg.seed if cfg.env_seed is None else cfg.env_seed
     rng = np.random.default_rng([run, 4])
     if cfg.discrepancy:
         return baselines.discrepancy_tasks(rng, cfg.changes)
+    if cfg.tasks == "authors":
+        return [env.authors_m1.copy()] + [env.authors_task(run + k) for k in range(cfg.changes)]
     if getattr(env, "velocities", None) == "paper":
         return [env.original_task(rng)] + [env.paper_task(run + k) for k in range(cfg.changes)]
     return [env.original_task(rng)] + [env.sample_task(rng) for _ in range(cfg.changes)]
@@ -175,7 +183,8 @@ def run_baseline(cfg, method, make_env, record, log):
     --generations at --lr, the same noise keys as IW-IES's adaptation.  The universal
     policy depends on --universal-seed (default --seed) only, not on the environments."""
     useed = cfg.seed if cfg.universal_seed is None else cfg.universal_seed
-    box = train_range(cfg.train_velocities) if cfg.train_velocities else None
+    box = (baselines.authors_train(cfg.case, method.name) if cfg.train_velocities == "authors"
+           else train_range(cfg.train_velocities) if cfg.train_velocities else None)
     ucfg = dataclasses.replace(cfg, generations=cfg.universal_generations or cfg.generations)
     stream = (useed, 10 + baselines.BASELINES.index(method.name), 0)
     with pool.Evaluator(method.env_factory(make_env), cfg.workers, cfg.start_method,
@@ -192,14 +201,14 @@ def run_baseline(cfg, method, make_env, record, log):
                    lr=cfg.pretrain_lr, version=1)
         if cfg.case in ROBOTS:        # the distribution it trains over ('paper' draws as 'authors')
             key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)
-        if box:                       # keys of the default ranges stay as they were
+        if box and box != baselines.TRAIN[cfg.case]:     # keys of the default ranges stay as they were
             key["train"] = [box[0][0], box[1][0]]
         theta_u = store.cached(cache_dir(cfg), f"universal-{method.name}-case{cfg.case}", key, compute,
                                log, f"{method.label}'s universal policy")["theta"]
         for k in range(1, cfg.changes + 1):
             start = time.perf_counter()
             label = f"{method.label} change {k}/{cfg.changes}"
-            returns = method.transfer(ev, theta_u, cfg.tasks[k], cfg, (cfg.seed, 1, k),
+            returns = method.transfer(ev, theta_u, cfg.task_list[k], cfg, (cfg.seed, 1, k),
                                       progress(cfg, label, cfg.generations, log))
             record(method.name, k, returns, time.perf_counter() - start, {})
 
@@ -209,8 +218,8 @@ def run(cfg, log=print):
     are not already on disk (with --resume), one results file per change as soon as it
     is adapted; then the learning curves of every requested method from disk (also when
     interrupted).  Returns ({method: [average return per change]}, saved paths)."""
-    make_env = env_factory(cfg.case, cfg.horizon, cfg.goal_velocities)
-    cfg.tasks = draw_tasks(cfg, make_env())
+    make_env = env_factory(cfg.case, cfg.horizon, cfg.goal_velocities, cfg.puddle_rule)
+    cfg.task_list = draw_tasks(cfg, make_env())
     metrics, methods = methods_of(cfg)
     os.makedirs(cfg.out, exist_ok=True)
     if cfg.resume:
@@ -223,7 +232,7 @@ def run(cfg, log=print):
         store.write_json(path, dict(
             format=store.FORMAT, case=cfg.case, metric=method, seed=cfg.seed, change=k,
             discrepancy=cfg.discrepancy, settings=settings(cfg, method), config=config,
-            tasks=[cfg.tasks[k - 1].tolist(), cfg.tasks[k].tolist()], returns=list(returns),
+            tasks=[cfg.task_list[k - 1].tolist(), cfg.task_list[k].tolist()], returns=list(returns),
             average_return=float(np.mean(returns)), final_return=returns[-1],
             seconds=seconds, population=stats))
         saved.append(path)
@@ -231,11 +240,11 @@ def run(cfg, log=print):
     try:
         if metrics:
             with pool.Evaluator(make_env, cfg.workers, cfg.start_method, pool=cfg.pool) as evaluator:
-                start = pretrained(cfg, evaluator, cfg.tasks[0], log)[:2]     # theta*_1, b*_1
+                start = pretrained(cfg, evaluator, cfg.task_list[0], log)[:2]     # theta*_1, b*_1
                 for metric in metrics:
                     stats = {}
                     label = lambda k, m=metric: f"{METRIC_NAMES[m]} change {k}/{cfg.changes}"  # noqa: E731
-                    changes = nes.iwies(evaluator, cfg.tasks, metric, cfg, cfg.seed, start,
+                    changes = nes.iwies(evaluator, cfg.task_list, metric, cfg, cfg.seed, start,
                                         lambda k: nes.reporting(progress(cfg, label(k), cfg.generations, log)),
                                         make_weight_fn=recording(cfg, stats))
                     clock = time.perf_counter()

@@ -155,13 +155,13 @@ def cmd_cases(a):
     for s in a.seed_list:
         cfg = case_config(a.case, ["--seed", str(s), "--cache", a.cache, *a.run_args])
         with pool.Evaluator(experiment.env_factory(cfg.case, cfg.horizon), workers=1) as ev:
-            theta, b_star, _ = experiment.pretrained(cfg, ev, cfg.tasks[0], log)
+            theta, b_star, _ = experiment.pretrained(cfg, ev, cfg.task_list[0], log)
             for m in a.method_list:
                 path = os.path.join(a.out, f"case{cfg.case}_{m}_seed{s}.json")
                 if os.path.exists(path):
                     continue
                 start = time.perf_counter()
-                out = adapt(cfg, ev, m, theta, b_star, cfg.tasks[1], (s, 1, 1), a.remedy)
+                out = adapt(cfg, ev, m, theta, b_star, cfg.task_list[1], (s, 1, 1), a.remedy)
                 save(path, dict(case=cfg.case, metric=m, remedy=a.remedy, seed=s, decay_n=cfg.decay_n,
                                 average_return=float(np.mean(out["returns"])),
                                 seconds=time.perf_counter() - start, **out))

@@ -91,7 +91,7 @@ def load_theta(spec, cache, log=lambda *a: None):
     if spec.startswith("seed:"):
         cfg = case_config(2, ["--seed", spec[5:], "--cache", cache])
         with pool.Evaluator(experiment.env_factory("2", cfg.horizon), workers=1) as ev:
-            theta, b, _ = experiment.pretrained(cfg, ev, cfg.tasks[0], log)
+            theta, b, _ = experiment.pretrained(cfg, ev, cfg.task_list[0], log)
         return theta, b
     with np.load(spec) as z:
         return np.array(z["theta"], dtype=float), np.array(z["b_star"], dtype=float)
@@ -99,9 +99,9 @@ def load_theta(spec, cache, log=lambda *a: None):
 
 def case_config(case, extra=()):
     """run.py's configuration of `case` at --workers 1 (plus any run.py flags in extra),
-    with cfg.tasks = [M_1's task, M_2's task] drawn as run.py draws them from --seed."""
+    with cfg.task_list = [M_1's task, M_2's task] drawn as run.py draws them from --seed."""
     cfg = config.parse_config(["--case", str(case), "--workers", "1", *extra])
-    cfg.tasks = experiment.draw_tasks(cfg, experiment.env_factory(cfg.case, cfg.horizon)())
+    cfg.task_list = experiment.draw_tasks(cfg, experiment.env_factory(cfg.case, cfg.horizon)())
     return cfg
 
 

@@ -87,7 +87,7 @@ def adapt(cfg, evaluator, metric, theta_star, b_star, snapshots=(),
             out["thetas"][g] = info["theta"].copy()
             out["populations"][g] = dict(f=info["f"].copy(), b=info["b"].copy())
 
-    _, theta, out["returns"], _ = next(nes.iwies(evaluator, cfg.tasks[:2], metric, cfg, cfg.seed,
+    _, theta, out["returns"], _ = next(nes.iwies(evaluator, cfg.task_list[:2], metric, cfg, cfg.seed,
                                                  (theta_star, b_star), hook=lambda k: monitor,
                                                  make_weight_fn=make_weight_fn))
     out["thetas"][cfg.generations] = theta
@@ -101,10 +101,10 @@ def observe(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights.ma
     Returns dict(tasks, theta_star, b_star, runs={metric: adapt's dict})."""
     log = log or (lambda msg: None)
     make_env = make_env or experiment.env_factory(cfg.case, cfg.horizon, cfg.goal_velocities)
-    cfg.tasks = experiment.draw_tasks(cfg, make_env())[:2]   # M_1 and M_2, as experiment.run draws them
-    res = dict(tasks=cfg.tasks, runs={})
+    cfg.task_list = experiment.draw_tasks(cfg, make_env())[:2]   # M_1 and M_2, as experiment.run draws them
+    res = dict(tasks=cfg.task_list, runs={})
     with pool.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
-        theta_star, b_star, _ = experiment.pretrained(cfg, evaluator, cfg.tasks[0], log)
+        theta_star, b_star, _ = experiment.pretrained(cfg, evaluator, cfg.task_list[0], log)
         res.update(theta_star=theta_star, b_star=b_star, env=evaluator.env)
         for metric in metrics:
             res["runs"][metric] = adapt(cfg, evaluator, metric, theta_star, b_star, snapshots,

@@ -21,7 +21,7 @@ import numpy as np
 
 from machinery import store
 from reproduce import resultset, tables
-from machinery.config import PASS_ON, fail, parse_config, protocol_root, shown
+from machinery.config import APPLIES, PASS_ON, fail, parse_config, protocol_root, shown
 from machinery.experiment import methods_of, missing, run, saved_settings, settings, tag
 from names import BASELINES, METHOD_NAMES, METRICS, ROBOTS
 from machinery.pool import process_pool, ray_pool, results, stop, submit
@@ -39,14 +39,20 @@ def job_settings(cfg):
     return settings
 
 
-def applicable(settings, case, metric):
-    """The job_settings a job of this case and --metric takes: --goal-velocities only the
-    robots', --novelty-ref only -N's and -Mix's (a job of other methods would refuse them)."""
+def applicable(settings, case, metric, baselines=False):
+    """The job_settings a job of this case, --metric and (with or without) baselines takes:
+    the case-bound flags of config.APPLIES only for their cases, --novelty-ref only -N's
+    and -Mix's, the universal policy's flags only with baselines (a job would refuse them)."""
     out = dict(settings)
-    if case not in ROBOTS:
-        out.pop("goal_velocities", None)
+    for name, cases, _ in APPLIES:
+        if case not in cases:
+            out.pop(name, None)
     if metric not in ("n", "mix", "all"):
         out.pop("novelty_ref", None)
+    if not baselines:
+        out.pop("universal_generations", None)
+    if not (baselines and case in ROBOTS):
+        out.pop("train_velocities", None)
     return out
 
 
@@ -165,7 +171,7 @@ def protocol_jobs(cfg, columns, root):
                 "--metric", metric,
                 *(["--compare", "none"] if metrics in (["n"], ["qu"], ["mix"]) and not bases else []),
                 *(["--baseline", bases[0] if len(bases) == 1 else "all"] if bases else []),
-                *flags(applicable(settings, case, metric))]
+                *flags(applicable(settings, case, metric, bool(bases)))]
         jobs += [args + ["--env-seed", str(r), "--seed", str(r + 1000 * s),
                          *(["--universal-seed", str(s)] if bases else [])]
                  for r in range(R) for s in range(S)]
@@ -301,9 +307,17 @@ def main(cfg, log):
     """--table N, --figure N, or --runs/--seeds for one case: run what is missing, report
     (holding the lock on OUT/protocol meanwhile)."""
     root = protocol_root(cfg)
-    if "goal_velocities" in cfg.given and not any(tag in ROBOTS for tag, _ in columns_of(cfg)):
-        fail(f"--goal-velocities applies only to the robots (--table 7, --figure 9 or 10), "
-             f"not {'--table ' + str(cfg.table) if cfg.table else '--figure ' + str(cfg.figure)}")
+    columns = columns_of(cfg)
+    for name, cases, what in APPLIES:
+        if name in cfg.given and not any(column in cases for column, _ in columns):
+            fail(f"--{name.replace('_', '-')} applies only to {what}, not "
+                 f"{'--table ' + str(cfg.table) if cfg.table else '--figure ' + str(cfg.figure)}")
+    needs = {"train_velocities": ROBOTS, "universal_generations": (*ROBOTS, "1", "2", "3")}
+    for name, cases in needs.items():
+        if name in cfg.given and not any(column.removesuffix("-disc") in cases and set(methods) & set(BASELINES)
+                                         for column, methods in columns):
+            fail(f"--{name.replace('_', '-')} applies only to a protocol with baselines"
+                 + (" on the robots" if name == "train_velocities" else ""))
     held = lock(root, job_settings(cfg))
     try:
         return _main(cfg, root, log)

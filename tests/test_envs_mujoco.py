@@ -184,3 +184,49 @@ def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp
     assert p.returncode == 0 and "universal policy loaded" not in p.stdout
     assert re.findall(r"pre-train\s*\| gen\s+\d+/(\d+)", p.stdout) == ["2"] * 2, p.stdout
     assert "universal policy loaded" in run("c", "--universal-generations", "3").stdout
+
+
+def test_authors_train_velocities_are_per_baseline(tmp_path):
+    """--train-velocities authors: each baseline's range as the authors' env files toggle it;
+    where it is the default range, the default's cached universal policy is reused."""
+    import baselines
+    assert baselines.authors_train("hopper", "so-cma") == ((0.5,), (1.0,))
+    assert baselines.authors_train("halfcheetah", "hist") == ((0.45,), (0.55,))
+    assert baselines.authors_train("halfcheetah", "so-cma") == ((0.5,), (2.0,))
+    for robot, method in (("hopper", "robust"), ("hopper", "hist"), ("halfcheetah", "es-maml"), ("swimmer", "so-cma")):
+        assert baselines.authors_train(robot, method) == baselines.TRAIN[robot]
+    run = functools.partial(tiny_robust, tmp_path)
+    assert run("a").returncode == 0
+    p = run("b", "--train-velocities", "authors")              # Hopper's Robust: the default range
+    assert p.returncode == 0 and "universal policy loaded" in p.stdout, p.stdout + p.stderr
+    with open(tmp_path / "b" / "casehopper_robust_change1_seed0.json") as fh:
+        assert json.load(fh)["settings"]["train_velocities"] == "authors"
+
+
+def test_fixed_episode_start_gives_every_generation_the_same_start(tmp_path):
+    """--episode-start fixed: every fine-tuning generation's episodes start where generation
+    0's do (one start per run); varied: a new start each generation; recorded, refused off the robots."""
+    seeds = [nes.start_seeds((0, 1, 1), "fixed")(g) for g in range(5)]
+    assert len(set(seeds)) == 1 and seeds[0] == nes.reset_seed((0, 1, 1), 0)
+    varied = [nes.start_seeds((0, 1, 1))(g) for g in range(5)]
+    assert varied == [nes.reset_seed((0, 1, 1), g) for g in range(5)] and len(set(varied)) == 5
+
+    class Starts:                       # records the reset seed of every evaluation
+        env = envs_mujoco.make("hopper", 5)
+        seen = []
+
+        def evaluate(self, theta, task, keys, sigma, seed=None):
+            self.seen.append(seed)
+            return 0.0, None, np.zeros(2 * len(keys)), np.zeros((2 * len(keys), 5))
+    ev = Starts()
+    theta = nes.random_theta(ev.env, (0, 3))
+    nes.evolve(ev, theta, np.array([0.8]), 4, 1e-3, 0.05, 2, (0, 1, 1), start="fixed")
+    assert len(set(ev.seen)) == 1
+    p = tiny_robust(tmp_path, "a", "--episode-start", "fixed", "--metric", "ca")
+    assert p.returncode == 0, p.stderr
+    for m in ("robust", "ca"):
+        with open(tmp_path / "a" / f"casehopper_{m}_change1_seed0.json") as fh:
+            assert json.load(fh)["settings"]["episode_start"] == "fixed"
+    p = subprocess.run([sys.executable, "run.py", "--case", "1", "--episode-start", "fixed", "--out", str(tmp_path / "x")],
+                       cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "applies only to the robots" in p.stderr

@@ -174,3 +174,47 @@ def test_task_distributions():
         np.testing.assert_array_equal(e3.task_feature(), task)
         for c, r in zip(task[:6].reshape(3, 2), e3.radii):
             assert np.hypot(*c) > r and np.hypot(*(c - task[6:])) > r
+
+
+def test_point_rule_refuses_exactly_the_moves_that_end_in_a_puddle_or_on_the_edge():
+    """--puddle-rule point, the authors' check_puddle: only the new point counts, so a step
+    may cut a puddle's edge (the segment rule refuses it); the box's edge itself refuses."""
+    env = envs_nav.make(3, puddle_rule="point")
+    seg = envs_nav.make(3)
+    task = env.sample_task(np.random.default_rng(5))
+    env.set_task(task)
+    seg.set_task(task)
+    centres = task[:6].reshape(3, 2)
+    rng = np.random.default_rng(2)
+    cut = 0
+    for _ in range(4000):
+        p = rng.uniform(-0.7, 0.7, 2)
+        q = p + rng.uniform(-0.1, 0.1, 2)
+        inside = any(np.hypot(*(q - c)) <= r for c, r in zip(centres, env.radii))
+        assert env.blocked(*p, *q) == inside, (p, q)
+        cut += seg.blocked(*p, *q) and not inside
+    assert cut > 0                                   # the two rules differ where a step cuts an edge
+    assert env.blocked(0.95, 0.0, 1.0, 0.0) and not seg.blocked(0.95, 0.0, 1.0, 0.0)
+    with pytest.raises(ValueError):
+        envs_nav.make(3, puddle_rule="circle")
+    with pytest.raises(ValueError):
+        envs_nav.make(1, puddle_rule="point")
+
+
+def test_authors_tasks_are_their_rows_and_their_m1(tmp_path):
+    """data/authors-tasks: ten rows per case, Case III's puddles on the 0.25 grid, and run r's
+    change k is row r + k - 1 (mod 10), M_1 theirs (experiment.draw_tasks, --tasks authors)."""
+    from machinery import config, experiment
+    for case, dim in ((1, 2), (2, 2), (3, 8)):
+        rows = envs_nav.authors_rows(envs_nav.CASES[case].authors_file)
+        assert rows.shape == (10, dim)
+        env = envs_nav.make(case)
+        assert np.array_equal(env.authors_task(13), rows[3])
+        cfg = config.parse_config(["--case", str(case), "--tasks", "authors", "--env-seed", "8",
+                                   "--changes", "3", "--out", str(tmp_path)])
+        tasks = experiment.draw_tasks(cfg, env)
+        assert np.array_equal(tasks[0], env.authors_m1)
+        assert [list(t) for t in tasks[1:]] == [list(rows[8]), list(rows[9]), list(rows[0])]
+    grid = envs_nav.authors_rows("navi_v3")
+    assert np.all(np.isin(grid[:, :6], (-0.25, 0.0, 0.25))) and np.all(np.isin(grid[:, 6:], (-0.5, 0.0, 0.5)))
+    assert list(envs_nav.GoalNav.authors_m1) == [0.25, 0.25]

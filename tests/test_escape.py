@@ -203,14 +203,14 @@ def test_evolve_constant_sigma_function_is_bit_identical_and_a_varying_one_is_no
 @pytest.mark.parametrize("metric", ["ca", "n", "mix"])
 def test_adapt_without_remedy_is_nes_iwies_bit_for_bit(metric):
     cfg = _tiny_cfg()
-    cfg.tasks = [np.array([0.5, 0.5]), np.array([0.02, -0.05])]
+    cfg.task_list = [np.array([0.5, 0.5]), np.array([0.02, -0.05])]
     rng = np.random.default_rng(1)
     theta, b_star = nes.init_theta(2, 2, rng), rng.uniform(-0.5, 0.5, (20, 2))
     with pool.Evaluator(experiment.env_factory("2", 20), workers=1) as ev:
-        _, _, returns, _ = next(nes.iwies(ev, cfg.tasks, metric, cfg, cfg.seed, (theta, b_star)))
-        out = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1))
+        _, _, returns, _ = next(nes.iwies(ev, cfg.task_list, metric, cfg, cfg.seed, (theta, b_star)))
+        out = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.task_list[1], (cfg.seed, 1, 1))
         for remedy in ("sigma", "newref", "knn"):       # each remedy runs and records its telemetry
-            other = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.tasks[1], (cfg.seed, 1, 1), remedy)
+            other = remedies.adapt(cfg, ev, metric, theta, b_star, cfg.task_list[1], (cfg.seed, 1, 1), remedy)
             assert len(other["returns"]) == len(other["spread"]) == len(other["sigma"]) == len(other["start_preact"]) == 4
     assert out["returns"] == returns and out["stopped_early"] is False
     assert len(out["spread"]) == 4 and out["sigma"] == [cfg.sigma] * 4

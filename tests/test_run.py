@@ -34,7 +34,10 @@ def load(out, case, metric, change=1, seed=0):
     ["--runs", "0"], ["--seeds", "1000"], ["--table", "8"], ["--figure", "6"],
     ["--case", "hopper", "--baseline", "robust", "--train-velocities", "0.9,0.8"],
     ["--case", "hopper", "--baseline", "robust", "--train-velocities", "0.5"],
-    ["--case", "1", "--baseline", "robust", "--train-velocities", "0,1"], ["--table", "7", "--train-velocities", "0,1"],
+    ["--case", "1", "--baseline", "robust", "--train-velocities", "0,1"], ["--case", "hopper", "--baseline", "robust", "--train-velocities", "paper"],
+    ["--case", "1", "--episode-start", "fixed"], ["--case", "hopper", "--tasks", "authors"],
+    ["--case", "2", "--puddle-rule", "point"], ["--case", "1", "--discrepancy", "--tasks", "authors"],
+    ["--case", "3", "--puddle-rule", "edge"],
     ["--case", "1", "--baseline", "robust", "--universal-generations", "0"], ["--case", "1", "--universal-generations", "5"],
 ])
 def test_bad_input_one_line_and_exit_2(args, tmp_path):
@@ -42,6 +45,17 @@ def test_bad_input_one_line_and_exit_2(args, tmp_path):
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("run.py: error:"), p.stderr
     assert p.stdout == "" and not os.listdir(tmp_path)               # no work was done
+
+
+@pytest.mark.parametrize("args", [
+    ["--table", "4", "--train-velocities", "0,1"], ["--table", "4", "--episode-start", "fixed"],
+    ["--table", "7", "--tasks", "authors"], ["--table", "4", "--puddle-rule", "point"],
+    ["--case", "1", "--metric", "qu", "--runs", "2", "--universal-generations", "5"],
+])
+def test_protocol_flags_that_apply_to_none_of_its_columns_are_refused(args, tmp_path):
+    p = cli(*args, "--out", str(tmp_path), timeout=30)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.count("\n") == 1 and "applies only to" in p.stderr, p.stderr
 
 
 TINY = ["--pretrain-generations", "40", "--generations", "30", "--pop", "8"]
