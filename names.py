@@ -1,4 +1,5 @@
-"""Names that several modules share: the methods, the cases, and the paper's numbers.
+"""Names that several modules share: the methods, the cases, the paper's numbers and the
+authors' per-case settings.
 
 The bottom of the import graph: every other module may import this one, it imports none.
 """
@@ -26,6 +27,32 @@ PAPER = {  # the paper's average return over the adaptation generations: Tables 
                         robust=6.56, **{"so-cma": -9.49, "hist": -10.63, "es-maml": -4.13}),
     # Table III: Case I with discrepancy (IW-IES is its -Mix)
     "1-disc": dict(mix=-11.57, robust=-42.38, **{"so-cma": -51.67, "hist": -38.05, "es-maml": -53.49})}
+
+
+# The authors' per-case settings (docs/paper-notes.md), what run.py uses where a flag is not given.  rho = 1 / tau of their scripts; decay_* is
+# the fraction of the adaptation generations over which 1/rho falls to 0.
+# goal_velocities: how the robots' v_g is drawn (envs_mujoco.Locomotion); the authors' task
+# files are what Table VII comes from.  Navigation has no v_g: its results record "uniform".
+CASE_DEFAULTS = {
+    "1": dict(pretrain_generations=200, pretrain_lr=1e-2, generations=200, lr=1e-3,
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
+              goal_velocities="uniform"),
+    "2": dict(pretrain_generations=500, pretrain_lr=5e-3, generations=1000, lr=5e-3,
+              rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0,
+              goal_velocities="uniform"),
+    "3": dict(pretrain_generations=500, pretrain_lr=1e-3, generations=500, lr=1e-3,
+              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
+              goal_velocities="uniform"),
+    "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                    rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0,
+                    goal_velocities="paper"),
+    "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                   rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0,
+                   goal_velocities="paper"),
+    "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
+                        rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0,
+                        goal_velocities="paper"),
+}
 
 
 def case_name(case):

@@ -19,6 +19,7 @@ import numpy as np
 
 from machinery import config
 from machinery import experiment
+from machinery import preflight
 from machinery import store
 from reproduce import protocol
 from names import METHOD_NAMES, PAPER, case_name
@@ -121,6 +122,9 @@ def terminate(signum, frame):
 
 def main(argv=None):
     cfg = config.parse_config(argv, __doc__)
+    if config.is_protocol(cfg):
+        protocol.check(cfg)
+    preflight.check(cfg, config.protocol_root(cfg) if config.is_protocol(cfg) else cfg.out)
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     signal.signal(signal.SIGTERM, terminate)
     console = sys.stdout = Console(sys.stdout)
@@ -135,8 +139,10 @@ def main(argv=None):
         return 1 if console.lost else 0
     except KeyboardInterrupt as stop:
         what = "terminated" if isinstance(stop, Terminated) else "interrupted"
+        again = ("rerun the same command to go on" if config.is_protocol(cfg)
+                 else "rerun with --resume to go on")
         print(f"\n{what}: finished results are saved (and their curves), the unfinished "
-              "change is not; rerun with --resume to go on", file=sys.stderr)
+              f"change is not; {again}", file=sys.stderr)
         return 143 if isinstance(stop, Terminated) else 130
     except BrokenPipeError:               # e.g. run.py ... | head -1: stop quietly, as cat would
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

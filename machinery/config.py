@@ -4,7 +4,6 @@ work (one line, exit 2).
 """
 import argparse
 import dataclasses
-import errno
 import importlib.util
 import math
 import os
@@ -12,34 +11,8 @@ import sys
 from dataclasses import dataclass, field
 from typing import Optional
 
-import nes
 import weights
-from names import BASELINES, METHOD_NAMES, METRICS, ROBOTS
-
-# The authors' per-case settings (docs/paper-notes.md).  rho = 1 / tau of their scripts; decay_* is
-# the fraction of the adaptation generations over which 1/rho falls to 0.
-# goal_velocities: how the robots' v_g is drawn (envs_mujoco.Locomotion); the authors' task
-# files are what Table VII comes from.  Navigation has no v_g: its results record "uniform".
-CASE_DEFAULTS = {
-    "1": dict(pretrain_generations=200, pretrain_lr=1e-2, generations=200, lr=1e-3,
-              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
-              goal_velocities="uniform"),
-    "2": dict(pretrain_generations=500, pretrain_lr=5e-3, generations=1000, lr=5e-3,
-              rho_n=1 / 100, decay_n=1 / 3, rho_q=1 / 0.05, decay_q=1.0,
-              goal_velocities="uniform"),
-    "3": dict(pretrain_generations=500, pretrain_lr=1e-3, generations=500, lr=1e-3,
-              rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
-              goal_velocities="uniform"),
-    "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
-                    rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0,
-                    goal_velocities="paper"),
-    "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
-                   rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0,
-                   goal_velocities="paper"),
-    "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
-                        rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0,
-                        goal_velocities="paper"),
-}
+from names import BASELINES, CASE_DEFAULTS, METRICS, ROBOTS
 
 
 def per_case(help):
@@ -153,6 +126,9 @@ class Config:
     quiet: bool = arg(False, "print only the summary")
 
 
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(Config)}
+
+
 # ---------------------------------------------------------------- configuration
 PROGRAM = "run.py"          # who fail() speaks for; another command names itself (set_program)
 
@@ -180,25 +156,42 @@ def fail(message):
     sys.exit(2)
 
 
-def parse_config(argv=None, description=__doc__):
-    parser = Parser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+def parser(description=__doc__):
+    """The command line, derived from Config: one flag per field, its help and choices."""
+    out = Parser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in dataclasses.fields(Config):
-        flag = "--" + f.name.replace("_", "-")
         kind = f.type.__args__[0] if hasattr(f.type, "__args__") else f.type
         help = f.metadata["help"]
         if "default" not in help:
             help += f" (default: {'off' if kind is bool else 'none' if f.default is None else f.default})"
         if kind is bool:
-            parser.add_argument(flag, action="store_true", help=help)
+            out.add_argument(flag(f.name), action="store_true", help=help)
         else:
-            parser.add_argument(flag, type=kind, default=f.default, help=help,
-                                choices=f.metadata.get("choices"))
+            out.add_argument(flag(f.name), type=kind, default=f.default, help=help,
+                             choices=f.metadata.get("choices"))
+    return out
+
+
+def fields_of(argv=None, description=__doc__):
+    """{field: value} of the flags a command line gives (bad flags: one line, exit 2)."""
     unset = object()            # argparse leaves a flag that is not given as it finds it
-    args = vars(parser.parse_args(argv, argparse.Namespace(**{
+    args = vars(parser(description).parse_args(argv, argparse.Namespace(**{
         f.name: unset for f in dataclasses.fields(Config)})))
-    given = {name for name, v in args.items() if v is not unset}
-    cfg = Config(**{name: v for name, v in args.items() if v is not unset})
-    cfg.given = given
+    return {name: v for name, v in args.items() if v is not unset}
+
+
+def parse_config(argv=None, description=__doc__):
+    """The Config of a command line (make's checks included; no file or folder is touched)."""
+    return make(**fields_of(argv, description))
+
+
+def make(**given):
+    """A Config from the fields given (as a command line gives them: the rest keep their
+    defaults, the per-case ones from names.CASE_DEFAULTS), checked (one line, exit 2, on
+    anything wrong) and completed (the workers a run can use, the paper's delta rho).
+    cfg.given is the set of fields given.  Touches no disk: preflight.check does that."""
+    cfg = Config(**given)
+    cfg.given = set(given)
     if cfg.metric is None:
         cfg.metric = "qu" if cfg.baseline is None else "none"
     for name, value in CASE_DEFAULTS[cfg.case].items():
@@ -220,14 +213,6 @@ def is_protocol(cfg):
     return bool(cfg.table or cfg.figure or cfg.runs or cfg.seeds)
 
 
-# The protocol passes these on to every job; its own are PROTOCOL_OWN, and --runs/--seeds
-# without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.
-PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
-           "fitness", "schedule", "mixing", "distance", "novelty_ref", "rho_n", "rho_q", "decay_n", "decay_q",
-           "delta_rho_n", "delta_rho_q", "goal_velocities", "start_method", "train_velocities",
-           "universal_generations", "episode_start", "tasks", "puddle_rule")
-PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
-ONE_CASE = ("case", "metric", "baseline", "discrepancy")
 # Flags that apply to some cases only: (name, cases, what the message calls them).
 APPLIES = (("goal_velocities", ROBOTS, "the robots"),
            ("episode_start", ROBOTS, "the robots (a navigation episode always starts at one place)"),
@@ -236,22 +221,19 @@ APPLIES = (("goal_velocities", ROBOTS, "the robots"),
 SEED_LIMIT = 2 ** 63        # seeds are hashed as 64-bit ints (nes.hash_key): larger ones would wrap
 
 
+def shown(path):
+    """`path` for a message: a very long one shortened, with its length."""
+    return path if len(path) <= 100 else f"{path[:40]}...{path[-40:]} ({len(path)} characters)"
+
+
 def flag(name):
     return "--" + name.replace("_", "-")
 
 
 def check_mode(cfg):
-    """Every flag given must apply to the mode chosen (one run, or the protocol)."""
-    if is_protocol(cfg):
-        if cfg.table and cfg.figure:
-            fail("--table and --figure: give one (each runs its own protocol)")
-        if cfg.table == 5 and (cfg.runs or cfg.seeds):
-            fail("--table 5 times one Case I run per method and worker count: no --runs/--seeds")
-        allowed = PASS_ON + PROTOCOL_OWN + (() if cfg.table or cfg.figure else ONE_CASE)
-        mode = f"--table {cfg.table}" if cfg.table else f"--figure {cfg.figure}" if cfg.figure else "--runs/--seeds"
-    else:
-        allowed = tuple(f.name for f in dataclasses.fields(Config) if f.name != "quick")
-        mode = "a single run (no --table, --figure, --runs or --seeds)"
+    """Every flag given must apply to the mode chosen: one run's rules here, the protocol's
+    in reproduce/protocol.py (check), which run.py calls for a protocol."""
+    if not is_protocol(cfg):
         needs = {"universal_seed": (cfg.baseline is not None, "--baseline"),
                  "train_velocities": (cfg.baseline is not None and cfg.case in ROBOTS, "a robot and --baseline"),
                  "universal_generations": (cfg.baseline is not None, "--baseline"),
@@ -273,10 +255,8 @@ def check_mode(cfg):
     for name in ("delta_rho_n", "delta_rho_q"):
         if name in cfg.given and cfg.schedule != "paper":
             fail(f"{flag(name)} applies only with --schedule paper")
-    extra = sorted(cfg.given - set(allowed), key=[f.name for f in dataclasses.fields(Config)].index)
-    if extra:
-        fail(f"{', '.join(map(flag, extra))} does not apply to {mode}"
-             + (" (it sets the case and methods itself)" if set(extra) & set(ONE_CASE) else ""))
+    if "quick" in cfg.given and not is_protocol(cfg):
+        fail("--quick does not apply to a single run (no --table, --figure, --runs or --seeds)")
 
 
 def validate(cfg):
@@ -317,11 +297,6 @@ def validate(cfg):
     check_mode(cfg)
     if cfg.pool == "ray" and importlib.util.find_spec("ray") is None:
         fail("--pool ray needs Ray: pip install -r requirements-ray.txt")
-    check_memory(cfg)
-    root = protocol_root(cfg) if is_protocol(cfg) else cfg.out
-    out, cache = longest_paths(cfg)
-    writable("--out", root, out)
-    writable("--cache" if cfg.cache else "--out", cfg.cache or os.path.join(root, "cache"), cache)
 
 
 def train_range(text):
@@ -338,142 +313,20 @@ def train_range(text):
     return (lo,), (hi,)
 
 
+def methods(metric, compare, baseline, protocol=False):
+    """(IW-IES metrics, baselines) that --metric, --compare and --baseline ask for, in the
+    order a run runs them (a single run's --compare first; the protocol compares nothing)."""
+    metrics = {"all": METRICS, "none": ()}.get(metric, (metric,))
+    if compare != "none" and metric in ("n", "qu", "mix") and baseline is None and not protocol:
+        metrics = (compare, metric)
+    return metrics, {"all": BASELINES, None: ()}.get(baseline, (baseline,))
+
+
+def curves_label(metric, baseline):
+    """The learning curves' label in their PNG's name: 'qu', 'all+baseline-robust', ..."""
+    return "+".join([metric] * (metric != "none") + [f"baseline-{baseline}"] * bool(baseline))
+
+
 def protocol_root(cfg):
     """Where the protocol keeps its results: OUT/protocol, or OUT/quick for --quick."""
     return os.path.abspath(os.path.join(cfg.out, "quick" if cfg.quick else "protocol"))
-
-
-# The longest names a run writes.  store.atomic's temporary files carry the writer's pid
-# (Linux's largest, 4194304, has 7 digits) and the extension; store.set_aside's new names
-# add .unreadable.N or .stale.N.
-TEMPORARY = len(".tmp") + 7                     # + the extension for a PNG or an .npz
-ASIDE = len(".unreadable.99")
-DIGEST = 16                                     # store.cached's file names: NAME-{digest}.npz
-
-
-def methods_and_label(metric, compare, baseline):
-    """(the methods whose results a run of --metric, --compare, --baseline writes, the label
-    of its curves' PNG), as experiment.methods_of and experiment.run name them."""
-    compared = compare != "none" and metric in ("n", "qu", "mix") and baseline is None
-    metrics = {"all": METRICS, "none": ()}.get(metric, (metric,) + (compare,) * compared)
-    bases = {"all": BASELINES, None: ()}.get(baseline, (baseline,))
-    label = "+".join([metric] * (metric != "none") + [f"baseline-{baseline}"] * bool(baseline))
-    return metrics, bases, label
-
-
-def longest_paths(cfg):
-    """([path, ...] under --out, [path, ...] under --cache): the longest paths the run (or
-    every job of the protocol) writes there, each as the lengths of its components (the
-    sub-directories, then the file): results files with their temporary and set-aside names,
-    the curves' PNG, the pre-trained caches.  The protocol's are bounded over its jobs: each
-    column directory case{C}, every method, the largest seed r + 1000 s."""
-    if is_protocol(cfg):
-        R = cfg.runs or (2 if cfg.quick else 10)
-        S = cfg.seeds or (1 if cfg.quick else 3)
-        seed, changes = R - 1 + 1000 * (S - 1), 1
-        if cfg.table or cfg.figure:
-            tags = [*CASE_DEFAULTS, "1-disc"]
-            runs = [methods_and_label(m, "none", b) for m in (*METRICS, "all", "none")
-                    for b in (*BASELINES, "all", None) if (m, b) != ("none", None)]
-        else:
-            tags = [cfg.case + "-disc" * cfg.discrepancy]
-            runs = [methods_and_label(cfg.metric, "none", cfg.baseline)]
-        if cfg.table == 5:
-            tags, seed, runs = ["1"], 0, [methods_and_label(m, "none", None) for m in METRICS]
-    else:
-        tags, seed, changes = [cfg.case + "-disc" * cfg.discrepancy], cfg.seed, cfg.changes
-        runs = [methods_and_label(cfg.metric, cfg.compare, cfg.baseline)]
-    methods = {m for metrics, bases, _ in runs for m in metrics + bases}
-    results = max(len(f"case{t}_{m}_change{changes}_seed{seed}.json") for t in tags for m in methods)
-    curves = max(len(f"case{t}_{label}_seed{seed}.png") for t in tags for _, _, label in runs)
-    file = max(results + max(TEMPORARY, ASIDE), curves + TEMPORARY + len(".png"))
-    cases = {t.removesuffix("-disc") for t in tags}
-    caches = [f"universal-{b}-case{c}" for c in cases for b in methods if b in BASELINES]
-    caches += [f"pretrain-case{c}" for c in cases if methods & set(METRICS)]
-    cache = max(len(name) for name in caches) + len(f"-{'0' * DIGEST}.npz") + max(TEMPORARY + len(".npz"), ASIDE)
-    if not is_protocol(cfg):
-        return [(file,)], [(cache,)]
-    if cfg.table == 5:                  # OUT/protocol/table5/workers{w}/, and its own cache
-        out = [(len("table5"), len(f"workers{os.cpu_count() or 1}"), file)]
-        return out + ([] if cfg.cache else [(len("table5"), len("cache"), cache)]), [(cache,)]
-    return [(len("case") + max(map(len, tags)), file)], [(cache,)]
-
-
-def shown(path):
-    """`path` for a message: a very long one shortened, with its length."""
-    return path if len(path) <= 100 else f"{path[:40]}...{path[-40:]} ({len(path)} characters)"
-
-
-def not_a_directory(path):
-    """Why `path` cannot be made a directory, if one of its components is a symbolic link
-    to nothing, a loop of links or a file (else None: each is a directory or can be made)."""
-    parts = path.split(os.sep)
-    for i, part in enumerate(parts):
-        prefix = os.sep.join(parts[:i + 1]) or os.sep
-        if not part or os.path.isdir(prefix):
-            continue
-        if os.path.islink(prefix):
-            try:
-                os.stat(prefix)
-            except OSError as exc:
-                if exc.errno == errno.ELOOP:
-                    return f"{shown(prefix)} is a loop of symbolic links"
-            return f"{shown(prefix)} is a symbolic link to {shown(os.readlink(prefix))}, which does not exist"
-        if os.path.lexists(prefix):
-            return f"{shown(prefix)} is a file, not a directory"
-        return None                     # from here on, makedirs creates them
-    return None
-
-
-def writable(name, path, longest=((40,),)):
-    """Create `path` if needed and check that the run can write there (exit 2 if not): for
-    each entry of `longest` (component lengths: sub-directories, then a file; see
-    longest_paths), create and remove directories and a file of those lengths."""
-    why = not_a_directory(path)
-    if why:
-        fail(f"{name} {shown(path)}: cannot write there ({why})")
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError as exc:
-        fail(f"{name} {shown(path)}: cannot write there ({exc.strerror or exc})")
-    stem = f".check{os.getpid()}-"
-    for parts in longest:
-        made, here = [], path
-        try:
-            for n in parts[:-1]:
-                here = os.path.join(here, (stem + "d" * n)[:n])
-                os.mkdir(here)
-                made.append(here)
-            probe = os.path.join(here, (stem + "f" * parts[-1])[:parts[-1]])
-            os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
-            os.remove(probe)
-        except OSError as exc:
-            long = (f": the run writes paths of {len(path) + sum(n + 1 for n in parts)} characters there"
-                    if exc.errno == errno.ENAMETOOLONG else "")
-            fail(f"{name} {shown(path)}: cannot write there ({exc.strerror or exc}{long})")
-        finally:
-            for d in reversed(made):
-                try:
-                    os.rmdir(d)
-                except OSError:
-                    pass
-
-
-def memory_estimate(cfg):
-    """Bytes one run holds at its peak, roughly: the noise table in each process, one
-    generation's perturbations, parameters and behaviours, and the tasks and curves of
-    every change (as floats in arrays and, read back, in lists)."""
-    obs, act = (2, 2) if cfg.case not in ROBOTS else (20, 6)       # HalfCheetah's, the largest
-    d = nes.num_params(obs + 2, act)                                # + SO-CMA's feature
-    generation = cfg.pop * (d * 20 + cfg.horizon * 2 * 8 * 3)
-    changes = (cfg.changes + 1) * 200 + cfg.changes * cfg.generations * 100 * len(METHOD_NAMES)
-    return nes.NOISE_SIZE * 4 * cfg.workers + generation + changes
-
-
-def check_memory(cfg):
-    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    need = memory_estimate(cfg)
-    if need > total / 2:
-        fail(f"--pop {cfg.pop}, --horizon {cfg.horizon}, --changes {cfg.changes}, --generations "
-             f"{cfg.generations}, --workers {cfg.workers} need about {need / 2 ** 30:.0f} GB, more "
-             f"than half of this machine's {total / 2 ** 30:.0f} GB")

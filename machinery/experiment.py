@@ -1,9 +1,10 @@
 """One experiment: the environments, caching theta*, running Algorithm 2 (nes.iwies) or a
 baseline with the settings of config.Config, and saving one results file per change.
 
-run.py is the command line on top of this; the protocol (protocol.py) runs many of
-these.  Results: OUT/case{C}_{method}_change{k}_seed{s}.json and a PNG learning curve;
-pre-trained policies: CACHE/*.npz, keyed by everything they depend on.
+run.py is the command line on top of this; the protocol (reproduce/protocol.py) runs
+many of these.  Results: one file per method and change (machinery/results.py says what
+it is) and a PNG learning curve; pre-trained policies: CACHE/*.npz, keyed by everything
+they depend on.  A run holds its --out (machinery/lock.py) while it writes there.
 """
 import dataclasses
 import functools
@@ -15,53 +16,12 @@ import numpy as np
 import baselines
 import envs_nav
 import nes
-from machinery import pool
-from machinery import store
+from machinery import lock, pool, results, store
 import weights
-from machinery.config import Config, fail, is_protocol, train_range
+from machinery.config import Config, curves_label, fail, is_protocol, methods, train_range
 from names import METHOD_NAMES, METRIC_NAMES, ROBOTS, case_name
 
 # ---------------------------------------------------------------- files
-write_json = store.write_json
-
-COMMON = ("case", "discrepancy", "seed", "env_seed", "pop", "sigma", "horizon", "generations",
-          "lr", "pretrain_lr", "goal_velocities")
-DEFAULTS = {f.name: f.default for f in dataclasses.fields(Config)}    # for settings added later
-DEFAULTS["goal_velocities"] = "uniform"      # what every run drew before the flag existed
-IWIES = ("pretrain_generations", "fitness")
-WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "decay_q",
-            "delta_rho_n", "delta_rho_q")
-NOVELTY = ("novelty_ref",)         # -N and -Mix only; added after format 2: a file without it had "old"
-LATER_BASELINE = ("train_velocities", "universal_generations")   # the baselines'; added later: a file without them had the defaults
-# Added later, for the cases they apply to (config.APPLIES): a file without them had the defaults.
-LATER_CASE = {"episode_start": ROBOTS, "tasks": ("1", "2", "3"), "puddle_rule": ("3",)}
-
-
-def settings(cfg, method):
-    """The settings a results file of `method` depends on, from a configuration (a Config,
-    or a results file's saved `config` dict): what a resume compares before reusing it."""
-    get = ((lambda name: cfg.get(name, DEFAULTS[name])) if isinstance(cfg, dict)
-           else functools.partial(getattr, cfg))
-    names = COMMON + (("universal_seed", *LATER_BASELINE) if method in baselines.BASELINES else
-                      IWIES + (WEIGHTED if method in ("n", "qu", "mix") else ())
-                      + (NOVELTY if method in ("n", "mix") else ()))
-    names += tuple(name for name, cases in LATER_CASE.items() if get("case") in cases)
-    out = {name: get(name) for name in names}
-    for name in ("env_seed", "universal_seed"):         # None means: --seed
-        if name in out and out[name] is None:
-            out[name] = get("seed")
-    return out
-
-
-def saved_settings(r):
-    """A results file's settings: its own (format 2) or derived from its config (format 1)."""
-    if not r.get("settings"):
-        return settings(r.get("config", {}), r["metric"])
-    added = NOVELTY if r["metric"] in ("n", "mix") else LATER_BASELINE if r["metric"] in baselines.BASELINES else ()
-    added += tuple(name for name, cases in LATER_CASE.items() if r["settings"].get("case") in cases)
-    return {**{k: DEFAULTS[k] for k in added}, **r["settings"]}
-
-
 def recorded_config(cfg):
     """The configuration a results file records: every Config field, with --out and
     --cache relative to the output folder (out is "."; the protocol's shared cache is
@@ -89,7 +49,9 @@ def pretrained(cfg, evaluator, task, log):
         theta, b, returns = nes.pretrain(evaluator, task, cfg, cfg.seed,
                                          nes.reporting(progress(cfg, "pre-train", cfg.pretrain_generations, log)))
         return dict(theta=theta, behaviour=b, returns=np.array(returns))
-    z = store.cached(cache_dir(cfg), f"pretrain-case{cfg.case}", key, compute, log, "pre-trained theta*")
+    shapes = dict(theta=(nes.num_params(evaluator.env.observation_space.shape[0], evaluator.env.action_space.shape[0]),),
+                  behaviour=evaluator.env.behaviour().shape)
+    z = store.cached(cache_dir(cfg), f"pretrain-case{cfg.case}", key, compute, log, "pre-trained theta*", shapes)
     return z["theta"], z["behaviour"], z["returns"].tolist()
 
 
@@ -203,8 +165,9 @@ def run_baseline(cfg, method, make_env, record, log):
             key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)
         if box and box != baselines.TRAIN[cfg.case]:     # keys of the default ranges stay as they were
             key["train"] = [box[0][0], box[1][0]]
+        shapes = dict(theta=method.init_theta(ev.env, np.random.default_rng(0)).shape)
         theta_u = store.cached(cache_dir(cfg), f"universal-{method.name}-case{cfg.case}", key, compute,
-                               log, f"{method.label}'s universal policy")["theta"]
+                               log, f"{method.label}'s universal policy", shapes)["theta"]
         for k in range(1, cfg.changes + 1):
             start = time.perf_counter()
             label = f"{method.label} change {k}/{cfg.changes}"
@@ -221,7 +184,15 @@ def run(cfg, log=print):
     make_env = env_factory(cfg.case, cfg.horizon, cfg.goal_velocities, cfg.puddle_rule)
     cfg.task_list = draw_tasks(cfg, make_env())
     metrics, methods = methods_of(cfg)
-    os.makedirs(cfg.out, exist_ok=True)
+    held = lock.hold(cfg.out, {m: {k: v for k, v in results.settings(cfg, m).items() if k not in results.SEEDS}
+                               for m in metrics + methods}, lock.RUN, lock.shared_methods, "run")
+    try:
+        return _run(cfg, make_env, metrics, methods, log)
+    finally:
+        lock.release(cfg.out, held)
+
+
+def _run(cfg, make_env, metrics, methods, log):
     if cfg.resume:
         metrics, methods = missing(cfg, metrics), missing(cfg, methods)
     saved = []
@@ -229,12 +200,8 @@ def run(cfg, log=print):
 
     def record(method, k, returns, seconds, stats):
         path = result_path(cfg, method, k)
-        store.write_json(path, dict(
-            format=store.FORMAT, case=cfg.case, metric=method, seed=cfg.seed, change=k,
-            discrepancy=cfg.discrepancy, settings=settings(cfg, method), config=config,
-            tasks=[cfg.task_list[k - 1].tolist(), cfg.task_list[k].tolist()], returns=list(returns),
-            average_return=float(np.mean(returns)), final_return=returns[-1],
-            seconds=seconds, population=stats))
+        results.write(path, results.record(cfg, method, k, cfg.task_list[k - 1:k + 1], returns,
+                                           seconds, stats, config))
         saved.append(path)
 
     try:
@@ -256,8 +223,7 @@ def run(cfg, log=print):
     finally:                    # the curves of what is on disk, even after Ctrl-C
         curves = on_disk(cfg, sum(methods_of(cfg), ()))
         if curves:
-            label = "+".join([cfg.metric] * (cfg.metric != "none") + [f"baseline-{cfg.baseline}"] * bool(cfg.baseline))
-            png = os.path.join(cfg.out, f"case{tag(cfg)}_{label}_seed{cfg.seed}.png")
+            png = os.path.join(cfg.out, results.curves_name(tag(cfg), curves_label(cfg.metric, cfg.baseline), cfg.seed))
             plot_curves(png, cfg, curves)
             saved.append(png)
     return {m: [float(np.mean(r)) for r in runs] for m, runs in curves.items()}, saved
@@ -270,8 +236,8 @@ def on_disk(cfg, methods):
     curves = {}
     for m in methods:
         for k in range(1, cfg.changes + 1):
-            r = store.read_result(result_path(cfg, m, k))
-            if r is None or store.differences(saved_settings(r), settings(cfg, m)):
+            r = results.read(result_path(cfg, m, k))
+            if r is None or results.differences(results.saved_settings(r), results.settings(cfg, m)):
                 break
             curves.setdefault(m, []).append(np.array([np.nan if x is None else x for x in r["returns"]]))
     return curves
@@ -279,20 +245,16 @@ def on_disk(cfg, methods):
 
 def methods_of(cfg):
     """(IW-IES metrics, baselines) that --metric, --compare and --baseline ask for."""
-    metrics = {"all": weights.METRICS, "none": ()}.get(cfg.metric, (cfg.metric,))
-    if (cfg.compare != "none" and cfg.metric in ("n", "qu", "mix") and cfg.baseline is None
-            and not is_protocol(cfg)):
-        metrics = (cfg.compare, cfg.metric)
-    return metrics, {"all": baselines.BASELINES, None: ()}.get(cfg.baseline, (cfg.baseline,))
+    return methods(cfg.metric, cfg.compare, cfg.baseline, is_protocol(cfg))
 
 
 def result_path(cfg, method, k):
-    return os.path.join(cfg.out, f"case{tag(cfg)}_{method}_change{k}_seed{cfg.seed}.json")
+    return results.path(cfg.out, tag(cfg), method, k, cfg.seed)
 
 
 def missing(cfg, methods):
     """The methods of `methods` with a results file still to write: missing, unreadable
-    or not a valid results file (store.read_result sets it aside, naming the reason), or
+    or not a valid results file (results.read sets it aside, naming the reason), or
     made by other settings.  A file of other settings
     stops the run (exit 2, naming the files and what differs), or with --on-stale
     recompute (the protocol's) is set aside as *.stale and recomputed."""
@@ -300,8 +262,8 @@ def missing(cfg, methods):
     for m in methods:
         for k in range(1, cfg.changes + 1):
             path = result_path(cfg, m, k)
-            r = store.read_result(path)
-            diff = r and store.differences(saved_settings(r), settings(cfg, m))
+            r = results.read(path)
+            diff = r and results.differences(results.saved_settings(r), results.settings(cfg, m))
             if diff and cfg.on_stale == "recompute":
                 store.set_aside(path, f"was made with other settings ({'; '.join(diff)})", "stale")
             elif diff:

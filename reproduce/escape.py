@@ -44,6 +44,7 @@ from reproduce import escape_tables
 from machinery import experiment
 import nes
 from machinery import pool
+from machinery import preflight
 from machinery import store
 import weights
 from envs_nav import escape_level
@@ -66,7 +67,7 @@ def cmd_draws(a):
     uses the ES key (es_seed, 12, j) for every method (common random numbers)."""
     log = _log(a.quiet)
     theta, b_star = load_theta(a.theta, a.cache, log)
-    cfg = case_config(2, a.run_args)
+    cfg = case_config(2, **a.run_fields)
     squares = paper_squares(a.n, a.draw_seed)
     if a.squares_from:                        # e.g. the authors' ten rows: an .npz with tasks (n, 2)
         with np.load(a.squares_from) as z:
@@ -88,7 +89,7 @@ def cmd_map(a):
     (key (s, 13, cell)), one file per cell/method/seed, then the picture."""
     log = _log(a.quiet)
     theta, b_star = load_theta(a.theta, a.cache, log)
-    cfg = case_config(2, a.run_args)
+    cfg = case_config(2, **a.run_fields)
     with pool.Evaluator(experiment.env_factory("2", cfg.horizon), workers=1) as ev:
         for s in a.seed_list:
             for i, j, sq in grid_squares(a.grid):
@@ -134,7 +135,7 @@ def cmd_probe(a):
     """The trap probed: adapt with -N for --generations on draw --draw, then the spread
     of the population's first moves at several sigmas (one evaluation each, no update)."""
     theta, b_star = load_theta(a.theta, a.cache)
-    cfg = case_config(2, a.run_args)
+    cfg = case_config(2, **a.run_fields)
     sq = paper_squares(a.n, a.draw_seed)[a.draw]
     with pool.Evaluator(experiment.env_factory("2", cfg.horizon), workers=1) as ev:
         th, rets, _ = nes.evolve(ev, theta, sq, cfg.generations, cfg.lr, cfg.sigma, cfg.pop, (0, 12, a.draw),
@@ -153,7 +154,7 @@ def cmd_cases(a):
     as run.py), each method with the remedy: are the paper's averages kept?"""
     log = _log(a.quiet)
     for s in a.seed_list:
-        cfg = case_config(a.case, ["--seed", str(s), "--cache", a.cache, *a.run_args])
+        cfg = case_config(a.case, **{**a.run_fields, "seed": s, "cache": a.cache})
         with pool.Evaluator(experiment.env_factory(cfg.case, cfg.horizon), workers=1) as ev:
             theta, b_star, _ = experiment.pretrained(cfg, ev, cfg.task_list[0], log)
             for m in a.method_list:
@@ -211,8 +212,9 @@ def parse(argv):
     if a.cache is None:
         a.cache = f"results/navigation/case{2 if a.command != 'cases' else a.case}/cache"
     check(a)
-    if a.command in RUNNING:   # run.py's checks of --out and --cache then look at ours, not at ./runs
-        a.run_args = ["--out", a.out, "--cache", a.cache, *a.run_args]
+    if a.command in RUNNING:   # the runs' --out and --cache are ours, not ./runs
+        a.run_fields = {"out": a.out, "cache": a.cache, **a.run_fields}
+        os.makedirs(a.out, exist_ok=True)             # after every check: a refused command makes none
     return a
 
 
@@ -273,11 +275,14 @@ def check(a):
             fail(f"--squares-from {a.squares_from}: tasks has shape {tasks.shape}, not (n, 2)")
     if a.command == "trap" and a.run_args:
         fail(f"{a.run_args[0]} does not apply to trap (it runs no ES)")
-    mine = ["--out", a.out, "--cache", a.cache]
+    a.run_fields = config.fields_of(a.run_args)     # run.py's flags: refused as run.py refuses them
+    mine = {**a.run_fields, "out": a.out, "cache": a.cache}
+    for flag, folder in (("--out", a.out), ("--cache", a.cache)):
+        preflight.writable(flag, folder)
     if a.command == "cases":
-        case_config(a.case, [*mine, "--seed", str(max(a.seed_list)), *a.run_args])
+        case_config(a.case, **{**mine, "seed": max(a.seed_list)})
     else:
-        cfg = case_config(2, [*mine, *a.run_args])   # run.py's flags: refused as run.py refuses them
+        cfg = case_config(2, **mine)
         try:
             escape_level(cfg.horizon)
         except ValueError as exc:

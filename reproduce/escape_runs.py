@@ -89,7 +89,7 @@ def band_edges(theta, cxs=(-0.1, 0.0, 0.1), n=2001):
 def load_theta(spec, cache, log=lambda *a: None):
     """theta*, b(pi_theta*) from `seed:S` (run.py's Case II pre-training, cached) or a path."""
     if spec.startswith("seed:"):
-        cfg = case_config(2, ["--seed", spec[5:], "--cache", cache])
+        cfg = case_config(2, seed=int(spec[5:]), cache=cache)
         with pool.Evaluator(experiment.env_factory("2", cfg.horizon), workers=1) as ev:
             theta, b, _ = experiment.pretrained(cfg, ev, cfg.task_list[0], log)
         return theta, b
@@ -97,10 +97,11 @@ def load_theta(spec, cache, log=lambda *a: None):
         return np.array(z["theta"], dtype=float), np.array(z["b_star"], dtype=float)
 
 
-def case_config(case, extra=()):
-    """run.py's configuration of `case` at --workers 1 (plus any run.py flags in extra),
-    with cfg.task_list = [M_1's task, M_2's task] drawn as run.py draws them from --seed."""
-    cfg = config.parse_config(["--case", str(case), "--workers", "1", *extra])
+def case_config(case, **fields):
+    """run.py's configuration of `case` at --workers 1 (plus any of its fields, as
+    config.fields_of gives them), with cfg.task_list = [M_1's task, M_2's task] drawn as
+    run.py draws them from --seed."""
+    cfg = config.make(**{"workers": 1, **fields, "case": str(case)})
     cfg.task_list = experiment.draw_tasks(cfg, experiment.env_factory(cfg.case, cfg.horizon)())
     return cfg
 

@@ -322,7 +322,7 @@ def main(argv=None):
     if "-h" in rest or "--help" in rest:
         parser.print_help()
         print("\nrun.py's flags:")
-    cfg = config.parse_config(rest)
+    cfg = config.make(**config.fields_of(rest))
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
     saved = make_pictures(cfg, args.metrics, args.save, args.snapshots,
                           args.population_generations, log)

@@ -1,22 +1,25 @@
 """A result set: the results files run.py wrote under a directory, read so that nothing
 mixes.
 
-Every `case*_*_change*_seed*.json` (machinery/experiment.py's name) under the directory,
-each read through store.read_result (a file that does not match the format is named and
-skipped), each real file once (a symlink is followed once, a loop never), each (case,
-method, change, seed) once: a second file of the same run with other numbers is an error,
-as are files of one method and case made with different settings (seeds aside).  Such a
-set raises Refused with the files and settings named; it is never averaged.  A selection
-keeps environment changes (--env-seed) in a range and the protocol's first S seeds of
-each (run r's seed s is r + 1000 s).
+Every results file (machinery/results.py's PATTERN) under the directory, each read
+through results.read (a file that does not match the format, or a FIFO, directory or
+dangling link named like one, is named and skipped), each real file once (a symlink is
+followed once, a loop never), each (case, method, change, seed) once: a second file of
+the same run with other numbers is an error, as are files of one method and case made
+with different settings (seeds aside), files of more than one case (or of another case
+than the column asked for), and files whose environments or lengths differ
+(results.ENVIRONMENT, generations).  Such a set raises Refused with the files and
+settings named; it is never averaged.  A selection keeps environment changes
+(--env-seed) in a range and the protocol's first S seeds of each (run r's seed s is r +
+1000 s).
 
 Used by tables.py, claims.py and every other command that reads results.
 """
 import fnmatch
 import os
 
-from machinery import store
-from machinery.experiment import saved_settings
+from machinery import results
+from machinery.results import SEEDS, identity, run_key, run_of, seed_index  # noqa: F401 (this module's readers use them)
 from names import METHOD_NAMES, case_name
 
 
@@ -25,10 +28,9 @@ class Refused(Exception):
     nothing to read): the message names the files and what differs."""
 
 
-PATTERN = "case*_change*_seed*.json"
-
-
-SEEDS = ("seed", "env_seed", "universal_seed")      # differ from file to file of one set
+# What every file of one set shares, whatever its method: the environments and the
+# number of generations its average is over.
+SHARED = results.ENVIRONMENT + ("generations",)
 
 
 def files(directory):
@@ -44,7 +46,7 @@ def files(directory):
             continue
         seen_dirs.add(real)
         dirs.sort()
-        for name in sorted(fnmatch.filter(names, PATTERN)):
+        for name in sorted(fnmatch.filter(names, results.PATTERN)):
             path = os.path.join(root, name)
             if os.path.realpath(path) not in seen:
                 seen.add(os.path.realpath(path))
@@ -52,43 +54,19 @@ def files(directory):
     return out
 
 
-def run_of(r):
-    """The environment change a results file belongs to: its --env-seed (default --seed)."""
-    for where in (r.get("settings") or {}, r.get("config") or {}):
-        if where.get("env_seed") is not None:
-            return where["env_seed"]
-    return r["seed"]
+case_key = results.tag     # a results file's table column: its case, or '1-disc' (Table III)
 
 
-def seed_index(r):
-    """The protocol's seed number s of a results file (run r's seed s is r + 1000 s), or
-    None for a seed that is not of that form."""
-    s, run = divmod(r["seed"] - run_of(r), 1000)
-    return s if run == 0 and s >= 0 else None
-
-
-def identity(r):
-    """What a results file is a result of: (case tag, method, change, seed, run)."""
-    return case_key(r), r["metric"], r.get("change", 1), r["seed"], run_of(r)
-
-
-def run_key(r):
-    """Which run of a set a file belongs to, whatever its method: identity without the
-    method (the files of two methods with one run_key are a pair)."""
-    return case_key(r), r.get("change", 1), r["seed"], run_of(r)
-
-
-def case_key(r):
-    """A results file's table column: its case, or '1-disc' for the discrepancy study."""
-    return r["case"] + ("-disc" if r.get("discrepancy") else "")
-
-
-def check_set(results, paths):
-    """Refuse (Refused) a set that mixes: per case tag and method, every file's settings
-    but its seeds must be the same; no two files may be the same run with other numbers.
-    Returns the set with each run once."""
-    first, runs, out = {}, {}, []
-    for r, path in zip(results, paths):
+def check_set(files, paths, tag=None):
+    """Refuse (Refused) a set that mixes: only files of case tag `tag` when given (a
+    column); per case and method, every file's settings but its seeds must be the same,
+    and per case across methods the SHARED ones; no two files may be the same run with
+    other numbers.  Returns the set with each run once."""
+    first, runs, out, shared = {}, {}, [], {}
+    for r, path in zip(files, paths):
+        if tag is not None and case_key(r) != tag:
+            raise Refused(f"{path} is a file of {case_name(case_key(r))}, not of {case_name(tag)}: "
+                          "give each column its case's own folder")
         key = identity(r)
         if key in runs:
             other, other_path = runs[key]
@@ -97,7 +75,7 @@ def check_set(results, paths):
                               f"{case_name(key[0])}, change {key[2]}, seed {key[3]}) with other returns")
             continue                    # a copy: counted once
         runs[key] = r, path
-        mine = {k: v for k, v in saved_settings(r).items() if k not in SEEDS}
+        mine = {k: v for k, v in results.saved_settings(r).items() if k not in SEEDS}
         group = key[:2]
         if group not in first:
             first[group] = mine, path
@@ -107,24 +85,30 @@ def check_set(results, paths):
                     if theirs.get(k) != mine.get(k)]
             raise Refused(f"{METHOD_NAMES[key[1]]} on {case_name(key[0])}: {their_path} and {path} were made "
                           f"with different settings ({'; '.join(diff)}); give each set its own directory")
+        theirs, their_path = shared.setdefault(key[0], ({k: mine.get(k) for k in SHARED if k in mine}, path))
+        if results.comparable(theirs, mine, only=SHARED):
+            raise Refused(f"{their_path} and {path} are results of other problems "
+                          f"({'; '.join(results.comparable(theirs, mine, only=SHARED))}): "
+                          "give each set its own directory")
         out.append(r)
     return out
 
 
-def load_with_paths(directory, keep=None, changes=None, seeds=None):
-    """[(results file, path)] of the set under `directory`: the files store.read_result
-    accepts (a bad one is named in a warning and skipped), checked as one set (check_set),
-    those for which keep(r) holds, of the environment changes in `changes` (a range or set
-    of env seeds) and the first `seeds` protocol seeds (see seed_index).  Raises Refused."""
-    pairs = [(r, p) for r, p in ((store.read_result(p, repair=False), p) for p in files(directory)) if r]
+def load_with_paths(directory, keep=None, changes=None, seeds=None, tag=None):
+    """[(results file, path)] of the set under `directory`: the files results.read
+    accepts (a bad one is named in a warning and skipped), checked as one set (check_set;
+    tag: the case column it must be), those for which keep(r) holds, of the environment
+    changes in `changes` (a range or set of env seeds) and the first `seeds` protocol
+    seeds (see seed_index).  Raises Refused."""
+    pairs = [(r, p) for r, p in ((results.read(p, repair=False), p) for p in files(directory)) if r]
     pairs = [(r, p) for r, p in pairs if (keep is None or keep(r))
              and (changes is None or run_of(r) in changes)
              and (seeds is None or (seed_index(r) is not None and seed_index(r) < seeds))]
-    kept = check_set([r for r, _ in pairs], [p for _, p in pairs])
+    kept = check_set([r for r, _ in pairs], [p for _, p in pairs], tag)
     ids = {id(r) for r in kept}
     return [(r, p) for r, p in pairs if id(r) in ids]
 
 
-def load(directory, keep=None, changes=None, seeds=None):
+def load(directory, keep=None, changes=None, seeds=None, tag=None):
     """The results files of the set under `directory` (see load_with_paths)."""
-    return [r for r, _ in load_with_paths(directory, keep, changes, seeds)]
+    return [r for r, _ in load_with_paths(directory, keep, changes, seeds, tag)]

@@ -13,7 +13,7 @@ import itertools
 import numpy as np
 
 import envs_nav
-from machinery.experiment import saved_settings
+from machinery.results import saved_settings
 from names import PAPER
 from reproduce.resultset import Refused, run_key, run_of
 

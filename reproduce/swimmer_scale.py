@@ -20,7 +20,7 @@ import numpy as np
 
 import envs_mujoco
 import nes
-from machinery.config import parse_config
+from machinery import config
 from machinery.experiment import pretrained
 from machinery.pool import Evaluator
 
@@ -76,8 +76,8 @@ def main():
             rand.append(episode(env, nes.mlp_policy(theta, env), k))
         summary("random theta (PyTorch's default init), 100", rand)
         for seed in range(3):
-            cfg = parse_config(["--case", "swimmer", "--goal-velocities", "authors", "--seed", str(seed),
-                                "--cache", "results/locomotion/cache", "--quiet"])
+            cfg = config.make(case="swimmer", goal_velocities="authors", seed=seed,
+                              cache="results/locomotion/cache", quiet=True)
             with Evaluator(env_factory(cfg), 1) as ev:
                 theta, _, _ = pretrained(cfg, ev, env.original_task(None), lambda *a: None)
             summary(f"theta*_1 of seed {seed} (pre-trained at v_g 0.2)",

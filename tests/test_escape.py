@@ -185,8 +185,8 @@ def test_knn_weight_fn_archive_grows_with_theta_behaviours():
 
 
 # ---------------------------------------------------------------- adaptation
-def _tiny_cfg(*extra):
-    return escape_runs.case_config(2, ["--generations", "4", "--horizon", "20", *extra])
+def _tiny_cfg(**extra):
+    return escape_runs.case_config(2, generations=4, horizon=20, **extra)
 
 
 def test_evolve_constant_sigma_function_is_bit_identical_and_a_varying_one_is_not():

@@ -13,6 +13,7 @@ import pytest
 
 import envs_nav
 from machinery import config
+from machinery import preflight
 from machinery import experiment
 from machinery import store
 from reproduce import tables
@@ -251,13 +252,15 @@ def test_an_out_that_cannot_be_a_directory_or_is_too_long_is_refused_at_once(tmp
                       (tmp_path / "file" / "x", f"{tmp_path / 'file'} is a file, not a directory"),
                       (deep, "(4047 characters): cannot write there (File name too long: the run writes "
                              "paths of 4098 characters there)")]:
+        cfg = config.parse_config(["--case", "1", "--metric", "ca", "--out", str(out)])    # no disk yet
         with pytest.raises(SystemExit) as stop:
-            config.parse_config(["--case", "1", "--metric", "ca", "--out", str(out)])
+            preflight.check(cfg)
         err = capsys.readouterr().err
         assert stop.value.code == 2 and err.count("\n") == 1 and err.startswith("run.py: error: --out ")
         assert says in err and "File exists" not in err, err
     assert not glob.glob(str(tmp_path / "**" / ".check*"), recursive=True)     # the probes removed
-    assert config.longest_paths(config.parse_config(["--case", "1", "--metric", "ca", "--out", str(tmp_path)])) == \
+    assert sorted(os.listdir(tmp_path)) == ["dangling", "file", "loop"]        # nothing made: not deep's folders
+    assert preflight.longest_paths(config.parse_config(["--case", "1", "--metric", "ca", "--out", str(tmp_path)])) == \
         ([(len("case1_ca_change1_seed0.json.unreadable.99"),)],
          [(len("pretrain-case1-0123456789abcdef.npz.tmp4194304.npz"),)])
 

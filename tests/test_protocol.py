@@ -1,5 +1,5 @@
 """protocol.scheduled: which job may start when (no real runs; a thread pool stands in);
-protocol.lock: one protocol's settings per output folder."""
+machinery/lock.py: one protocol's settings per output folder; the jobs are Configs."""
 import concurrent.futures
 import json
 import os
@@ -11,14 +11,23 @@ import time
 
 import pytest
 
+from machinery import lock
 from reproduce import protocol
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+class _Job(tuple):
+    """What protocol.scheduled looks at in a job's Config, hashable for the tests' logs."""
+    out = property(lambda self: self[0])
+    env_seed = property(lambda self: self[1])
+    seed = property(lambda self: self[2])
+    universal_seed = property(lambda self: self[3])
+    baseline = property(lambda self: "all" if self[3] is not None else None)
+
+
 def _job(column, run, seed, baselines=True):
-    return ["--out", column, "--env-seed", str(run), "--seed", str(run + 1000 * seed),
-            *(["--universal-seed", str(seed)] if baselines else [])]
+    return _Job((column, run, run + 1000 * seed, seed if baselines else None))
 
 
 def _run(todo, n=2):
@@ -28,7 +37,7 @@ def _run(todo, n=2):
     def job(args):
         with lock:
             log.append(("start", tuple(args)))
-        time.sleep(0.3 if protocol.value(args, "--env-seed") == "0" else 0.05)
+        time.sleep(0.3 if args.env_seed == 0 else 0.05)
         with lock:
             log.append(("end", tuple(args)))
         return args
@@ -63,8 +72,8 @@ def test_one_at_a_time_runs_go_run_by_run_with_the_columns_in_order():
 
 
 # ---------------------------------------------------------------- one protocol per folder
-HOLD = ("import sys, time\nfrom reproduce import protocol\n"
-        "protocol.lock(sys.argv[1], {'generations': 8, 'start_method': 'fork'})\n"
+HOLD = ("import sys, time\nfrom machinery import lock\nfrom reproduce import protocol\n"
+        "lock.hold(sys.argv[1], protocol.locked({'generations': 8, 'start_method': 'fork'}))\n"
         "print('held', flush=True)\ntime.sleep(120)\n")
 
 
@@ -74,12 +83,12 @@ def test_a_protocol_of_other_settings_on_the_same_folder_is_refused(tmp_path, ca
     try:
         assert holder.stdout.readline() == "held\n"
         # the same settings share the folder (start_method changes no number)
-        fd = protocol.lock(root, {"generations": 8, "start_method": "spawn"})
-        assert json.load(open(os.path.join(root, protocol.LOCK)))["pids"] == [holder.pid, os.getpid()]
-        protocol.unlock(root, fd)
-        assert json.load(open(os.path.join(root, protocol.LOCK)))["pids"] == [holder.pid]
+        fd = lock.hold(root, protocol.locked({"generations": 8, "start_method": "spawn"}))
+        assert json.load(open(os.path.join(root, lock.PROTOCOL)))["pids"] == [holder.pid, os.getpid()]
+        lock.release(root, fd)
+        assert json.load(open(os.path.join(root, lock.PROTOCOL)))["pids"] == [holder.pid]
         with pytest.raises(SystemExit) as stop:
-            protocol.lock(root, {"generations": 5, "horizon": 20})
+            lock.hold(root, protocol.locked({"generations": 5, "horizon": 20}))
         err = capsys.readouterr().err
         assert stop.value.code == 2 and err.count("\n") == 1
         assert f"another protocol (pid {holder.pid}) is using protocol/ with other settings " \
@@ -93,28 +102,27 @@ def test_a_protocol_of_other_settings_on_the_same_folder_is_refused(tmp_path, ca
     finally:
         holder.send_signal(signal.SIGKILL)               # killed: the kernel drops its lock
         holder.wait()
-    fd = protocol.lock(root, {"generations": 5})         # no stale lock left
-    assert json.load(open(os.path.join(root, protocol.LOCK))) == {"settings": {"generations": 5},
+    fd = lock.hold(root, {"generations": 5})             # no stale lock left
+    assert json.load(open(os.path.join(root, lock.PROTOCOL))) == {"settings": {"generations": 5},
                                                                   "pids": [os.getpid()]}
-    protocol.unlock(root, fd)
+    lock.release(root, fd)
 
 
 def test_a_setting_reaches_only_the_jobs_it_applies_to(tmp_path):
     """--novelty-ref goes to the jobs that run -N or -Mix, --goal-velocities to the robots';
-    every job's arguments then parse (a job given a flag that does not apply would refuse it)."""
+    every job is a checked Config (config.make refuses a field that does not apply)."""
     from machinery.config import parse_config
     cfg = parse_config(["--table", "2", "--novelty-ref", "new", "--out", str(tmp_path)])
     jobs = protocol.protocol_jobs(cfg, protocol.columns_of(cfg), str(tmp_path))
-    assert jobs and all(protocol.value(a, "--novelty-ref") == "new" for a in jobs)     # each runs -Mix
+    assert jobs and all(job.novelty_ref == "new" and "novelty_ref" in job.given for job in jobs)  # each runs -Mix
     assert protocol.applicable({"novelty_ref": "new", "goal_velocities": "paper"}, "1", "ca") == {}
     assert protocol.applicable({"novelty_ref": "new", "goal_velocities": "paper"}, "hopper", "all") == \
         {"novelty_ref": "new", "goal_velocities": "paper"}
     cfg = parse_config(["--table", "7", "--goal-velocities", "authors", "--novelty-ref", "new", "--quick",
                         "--out", str(tmp_path)])
     columns = [(tag, ["fs", "robust"]) for tag, _ in protocol.columns_of(cfg)]     # no -N, no -Mix
-    for args in protocol.protocol_jobs(cfg, columns, str(tmp_path)):
-        assert "--novelty-ref" not in args and protocol.value(args, "--goal-velocities") == "authors"
-        parse_config(args)
+    for job in protocol.protocol_jobs(cfg, columns, str(tmp_path)):
+        assert "novelty_ref" not in job.given and job.goal_velocities == "authors"
     p = subprocess.run([sys.executable, "run.py", "--table", "4", "--goal-velocities", "paper", "--out",
                         str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "--goal-velocities applies only to the robots" in p.stderr, p.stderr

@@ -10,6 +10,7 @@ import time
 import pytest
 
 from machinery import experiment
+from machinery import results
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -240,7 +241,7 @@ def test_novelty_ref_new_runs_is_recorded_and_old_files_stay_valid(tmp_path):
     p = cli(*args, "--resume")                           # the default, old: a different file
     assert "novelty_ref: new -> old" in p.stderr and p.returncode == 2
     r = dict(new, settings={k: v for k, v in new["settings"].items() if k != "novelty_ref"})
-    assert experiment.saved_settings(r)["novelty_ref"] == "old"
+    assert results.saved_settings(r)["novelty_ref"] == "old"
     p = cli("--case", "2", "--metric", "qu", "--novelty-ref", "new")
     assert p.returncode == 2 and "--novelty-ref applies only to -N and -Mix" in p.stderr
 

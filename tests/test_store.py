@@ -14,6 +14,7 @@ import pytest
 
 from machinery import config
 from machinery import experiment
+from machinery import results
 from machinery import store
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -65,7 +66,7 @@ BAD = {   # what is changed -> what the reason says
                                   "average_return -8.6 is not the mean of its returns (null: one diverged)"),
     "final return not the last": (lambda r: r.update(final_return=-9.0), "final_return -9.0 is not its last"),
     "settings of another seed": (lambda r: r["settings"].update(seed=4), "its settings say seed 4, the file 3"),
-    "a newer format": (lambda r: r.update(format=3), "format 3 is not one this code reads"),
+    "a newer format": (lambda r: r.update(format=4), "format 4 is not one this code reads"),
     "format 2 without settings": (lambda r: r.pop("settings"), "it is format 2 but has no settings"),
     "no generations": (lambda r: r["settings"].pop("generations"), "give no number of generations"),
     "negative seconds": (lambda r: r.update(seconds=-1.0), "seconds -1.0 is not a number >= 0"),
@@ -77,42 +78,58 @@ def test_a_results_file_that_parses_but_is_wrong_is_named_with_the_reason(what):
     r = _good()
     change, says = BAD[what]
     change(r)
-    reason = store.check_result(r)
+    reason = results.check(r)
     assert reason is not None and says in reason, reason
 
 
 def test_what_run_writes_is_accepted_and_so_are_the_older_formats():
-    assert store.check_result(_good()) is None
+    assert results.check(_good()) is None
     diverged = _good()
     diverged["returns"][-1] = None
     diverged.update(average_return=None, final_return=None)
-    assert store.check_result(diverged) is None
+    assert results.check(diverged) is None
     old = _good()                            # format 1: no format, no settings, no population
     for key in ("format", "settings", "population", "discrepancy"):
         old.pop(key)
-    assert store.check_result(old) is None
+    assert results.check(old) is None
     old["config"]["generations"] = 4
-    assert "its config 4 generations" in store.check_result(old)
+    assert "its config 4 generations" in results.check(old)
+
+
+def test_a_format_3_file_carries_a_digest_and_an_edited_one_is_refused():
+    """results.record signs identity, settings, tasks and returns: an edit that keeps the
+    file consistent (a return and the average with it, a setting, a task) fails the digest."""
+    cfg = config.parse_config(["--case", "1", "--metric", "ca", "--generations", "5", "--seed", "3"])
+    r = results.record(cfg, "ca", 1, [[0.1, 0.2], [0.3, 0.4]], [-10.0, -9.0, -8.5, -8.0, -7.5], 1.5, {}, {})
+    assert r["format"] == 3 and results.check(r) is None
+    assert results.check(json.loads(json.dumps(r))) is None         # as read back from disk
+    edits = [lambda x: x.update(returns=[-10.0, -9.0, -8.5, -8.0, -2.5], average_return=-7.6, final_return=-2.5),
+             lambda x: x["settings"].update(horizon=50), lambda x: x["tasks"][1].__setitem__(0, 0.35),
+             lambda x: x.update(digest="0" * 16), lambda x: x.pop("digest")]
+    for edit in edits:
+        bad = json.loads(json.dumps(r))
+        edit(bad)
+        assert "its digest is not that of its numbers" in results.check(bad)
 
 
 def test_a_file_named_for_another_method_change_or_seed_is_refused():
     r = _good()
-    assert store.check_result(r, "/x/case1_qu_change1_seed3.json") is None
-    assert store.check_result(r, "/x/case1_ca_change1_seed3.json") == "its name says metric ca, its contents qu"
-    assert "its name says seed 4" in store.check_result(r, "case1_qu_change1_seed4.json")
-    assert "its name says case 1-disc" in store.check_result(r, "case1-disc_qu_change1_seed3.json")
-    assert store.check_result(r, "anything.json") is None                 # not a results name
+    assert results.check(r, "/x/case1_qu_change1_seed3.json") is None
+    assert results.check(r, "/x/case1_ca_change1_seed3.json") == "its name says metric ca, its contents qu"
+    assert "its name says seed 4" in results.check(r, "case1_qu_change1_seed4.json")
+    assert "its name says case 1-disc" in results.check(r, "case1-disc_qu_change1_seed3.json")
+    assert results.check(r, "anything.json") is None                 # not a results name
 
 
 def test_every_committed_results_file_is_accepted():
     paths = [p for p in glob.glob(os.path.join(ROOT, "results", "**", "case*.json"), recursive=True)
-             if store.RESULT_NAME.fullmatch(os.path.basename(p))]
+             if results.NAME_RE.fullmatch(os.path.basename(p))]
     if not paths:
         pytest.skip("no results/ in this checkout")
     bad = []
     for p in paths:
         with open(p) as fh:
-            reason = store.check_result(json.load(fh), p)
+            reason = results.check(json.load(fh), p)
         if reason:
             bad.append(f"{p}: {reason}")
     assert not bad, bad[:5]
@@ -123,18 +140,18 @@ def test_read_result_sets_a_bad_file_aside_or_only_names_it(tmp_path, capsys):
     r = _good()
     r["average_return"] = -1.0
     path.write_text(json.dumps(r))
-    assert store.read_result(str(path), repair=False) is None and path.exists()
+    assert results.read(str(path), repair=False) is None and path.exists()
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{path} is not a valid results file (average_return -1.0" in err
     assert err.rstrip().endswith("skipped")
-    assert store.read_result(str(path)) is None and not path.exists()
+    assert results.read(str(path)) is None and not path.exists()
     assert (tmp_path / "case1_qu_change1_seed3.json.unreadable").exists()
     assert "moved to" in capsys.readouterr().err
     path.write_text(json.dumps(_good()).replace("-7.5,", "NaN,", 1))         # not strict JSON
-    assert store.read_result(str(path), repair=False) is None
+    assert results.read(str(path), repair=False) is None
     assert "NaN is not strict JSON" in capsys.readouterr().err
     path.write_text(json.dumps(_good()))
-    assert store.read_result(str(path)) == _good()
+    assert results.read(str(path)) == _good()
 
 
 # ---------------------------------------------------------------- the resume reads only through it
@@ -164,7 +181,7 @@ def test_a_diverged_run_is_a_valid_file_that_the_resume_keeps(diverged, tmp_path
     out.mkdir()
     for name in ("case1_ca_change1_seed0.json", "case1_mix_change1_seed0.json"):
         r = json.load(open(diverged / name))
-        assert store.check_result(r, name) is None
+        assert results.check(r, name) is None
         assert r["average_return"] is None and r["returns"][-1] is None
         if name.startswith("case1_ca"):
             r.pop("returns")
@@ -175,7 +192,7 @@ def test_a_diverged_run_is_a_valid_file_that_the_resume_keeps(diverged, tmp_path
     assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
     assert f"{out / 'case1_ca_change1_seed0.json'} is not a valid results file (it has no 'returns')" in p.stderr
     assert os.path.getmtime(out / "case1_mix_change1_seed0.json") == kept        # reused
-    assert store.check_result(json.load(open(out / "case1_ca_change1_seed0.json"))) is None
+    assert results.check(json.load(open(out / "case1_ca_change1_seed0.json"))) is None
     assert "IW-IES-Mix" in p.stdout and "CA" in p.stdout
 
 
@@ -266,5 +283,5 @@ def test_a_full_standard_output_does_not_stop_the_run(tmp_path):
                            cwd=ROOT, stdout=full, stderr=subprocess.PIPE, text=True, timeout=180)
     assert p.returncode == 1 and p.stderr.count("\n") == 1, p.stderr
     assert "run.py: warning: cannot write to standard output (No space left on device)" in p.stderr
-    assert store.read_result(str(tmp_path / "case1_ca_change1_seed0.json"), repair=False) is not None
+    assert results.read(str(tmp_path / "case1_ca_change1_seed0.json"), repair=False) is not None
     assert (tmp_path / "case1_ca_seed0.png").exists() and _no_temporary(tmp_path)

@@ -48,7 +48,7 @@ def test_bootstrap_band_hand_computed():
 
 
 def _result(path, metric, env_seed, seed, returns, case="1", horizon=100, population=None, **settings):
-    """A results file as run.py writes it (the fields store.read_result checks)."""
+    """A results file as run.py writes it (the fields results.read checks)."""
     returns = [float(x) for x in returns]
     s = dict(case=case, discrepancy=False, seed=seed, env_seed=env_seed, pop=16, sigma=0.05,
              horizon=horizon, generations=len(returns), lr=1e-3, pretrain_lr=1e-2, goal_velocities="uniform")
