@@ -4,175 +4,194 @@
     python -m exercises.check all        # every exercise, one line each
     python exercises/check.py 3          # the same, run as a script
 
-Prints one line per exercise: RIGHT, WRONG with what was tested, or NOT DONE YET.  Exit
-status 0 when every exercise checked is right, 1 otherwise, 2 for bad arguments.
+Prints one line per exercise: RIGHT, WRONG with what was tested, or NOT DONE YET; what
+your code printed follows it, each line marked with your file's name.  Exit status 0
+when every exercise checked is right, 1 otherwise, 2 for bad arguments.
 
-Each answer runs in a child process with a time limit (--timeout): an endless loop, a
-crash, a syntax error or an exit in your code is reported as WRONG, and `all` goes on
-to the next exercise.  What your code prints is not shown: to debug, call your functions
-yourself.  Exercise 4 keeps your first complete predictions in
+Your answer runs in a child process with a time limit (--timeout): an endless loop, a
+crash, a syntax error or an exit in your code is reported as WRONG, and `all` goes on to
+the next exercise.  The child only computes what the checks ask for; this process
+judges.  Exercise 4 keeps your first complete predictions in
 exercises/ex4_predictions.json (commit it with your answers).
 """
 import argparse
-import importlib.util
-import json
 import math
 import os
-import signal
-import subprocess
 import sys
-import tempfile
-import time
-import traceback
+import warnings
+from typing import NamedTuple
+
+import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 if __package__ in (None, ""):        # run as `python exercises/check.py N`: find the repository
     sys.path.insert(0, ROOT)
 
-from exercises.checks import CHECKS, NotDone, Wrong, shown_path
+from exercises.checker import box, guard, wire  # noqa: E402  (every checker loaded before any answer runs)
+from exercises.checker.common import Answer, Local, NotDone, Raised, Wrong, shown_path  # noqa: E402
+from exercises.checker.distances import check_1, check_5  # noqa: E402
+from exercises.checker.estimator import check_3  # noqa: E402
+from exercises.checker.mixing import Record, check_4  # noqa: E402
+from exercises.checker.switch import check_6  # noqa: E402
+from exercises.checker.temperature import check_2  # noqa: E402
+from exercises.checker.wall import check_7  # noqa: E402
 
+CHECKS = {1: check_1, 2: check_2, 3: check_3, 4: check_4, 5: check_5, 6: check_6, 7: check_7}
 TIMEOUT = 60.0                       # seconds per exercise, the child's start included
 RECORD = "ex4_predictions.json"      # exercise 4's first complete predictions, beside ex4.py
+SHOWN = 20                           # lines of the answer's output shown
 
 
-# ---------------------------------------------------------------- running a checker
+class Result(NamedTuple):
+    right: bool
+    message: str
+    output: list                     # what the answer printed, each line marked as its own
+
+
 def one_line(text, limit=600):
     text = " ".join(str(text).split())
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def raised_in(exc, path):
-    """' (ex3.py line 12)': the last line of the answer's file in exc's traceback, or ''."""
-    if not path:
-        return ""
-    lines = [fr.lineno for fr in traceback.extract_tb(exc.__traceback__)
-             if os.path.abspath(fr.filename) == os.path.abspath(path)]
-    return f" ({shown_path(path)} line {lines[-1]})" if lines else ""
+def _line(info):
+    return f" ({shown_path(info['file'])} line {info['line']})" if info.get("line") and info.get("file") else ""
 
 
-def verdict(n, ans, seed=0, record=None):
-    """(right, message) of checker n on the answer namespace `ans`, in this process."""
+def raised(head, exc):
+    """The verdict line on an exception the answer's code raised."""
+    info = exc.info
+    if info.get("kind") == "notimpl":
+        return one_line(f"{head} NOT DONE YET: {info.get('frame') or 'your code'} still raises NotImplementedError")
+    if info.get("kind") == "exit":
+        return one_line(f"{head} WRONG: your code called sys.exit({info.get('code')}) (or exit()): an answer "
+                        f"returns its result, it does not end the program{_line(info)}")
+    context = f" {exc.context}" if exc.context else ""
+    return one_line(f"{head} WRONG: your code raised {info.get('type')}: {info.get('text')}{_line(info)}{context}")
+
+
+def judge(n, ans, seed=0, record=None):
+    """(right, message) of checker n on the answer behind `ans` (an Answer)."""
     head = f"exercise {n}:"
     try:
-        note = CHECKS[n](ans, seed=seed, record=record)
-    except KeyboardInterrupt:
-        raise
-    except NotImplementedError as exc:
-        frames = traceback.extract_tb(exc.__traceback__)
-        return False, one_line(f"{head} NOT DONE YET: {frames[-1].name} still raises NotImplementedError")
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            note = CHECKS[n](ans, seed=seed, record=record)
+    except Raised as exc:
+        return False, raised(head, exc)
     except NotDone as exc:
         return False, one_line(f"{head} NOT DONE YET: {exc}")
     except Wrong as exc:
         return False, one_line(f"{head} WRONG: {exc}")
-    except SystemExit as exc:
-        return False, one_line(f"{head} WRONG: your code called sys.exit({exc.code!r}) (or exit()): an "
-                               f"answer returns its result, it does not end the program"
-                               f"{raised_in(exc, getattr(ans, '__file__', None))}")
-    except BaseException as exc:                 # the answer crashed: say where, briefly
-        return False, one_line(f"{head} WRONG: your code raised {type(exc).__name__}: {exc}"
-                               f"{raised_in(exc, getattr(ans, '__file__', None))}")
+    except (box.Late, box.Gone, wire.Broken, KeyboardInterrupt):
+        raise
+    except Exception as exc:                     # what the answer gave broke a check: say so, briefly
+        return False, one_line(f"{head} WRONG: the checker could not use what your code gave "
+                               f"({type(exc).__name__}: {exc})")
     return True, one_line(f"{head} RIGHT: every check passed" + (f"; {note}" if note else ""))
 
 
-def load(path, n):
-    """The module in the file `path` (exercise n's answer)."""
-    default = os.path.abspath(path) == os.path.join(HERE, f"ex{n}.py")
-    name = f"exercises.ex{n}" if default else f"answer_ex{n}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def verdict(n, ans, seed=0, record=None, trusted=()):
+    """(right, message) of checker n on `ans`, a module or namespace in this process (the
+    tests' way; the files of `trusted` folders count as the answer's own).  record: the
+    path of exercise 4's record (None: keep nothing)."""
+    ans = ans if isinstance(ans, Answer) else Local(ans, trusted)
+    return judge(n, ans, seed, Record(record) if record else None)
 
 
-def judge(n, path, seed=0, record=None):
-    """(right, message) of checker n on the answer in the file `path`, in this process."""
+def names(found, shown=3):
+    return ", ".join(found[:shown]) + (f" and {len(found) - shown} more" if len(found) > shown else "")
+
+
+def loaded(n, child, path):
+    """Import the answer in the child; the WRONG line if that fails, else None."""
     head, shown = f"exercise {n}:", shown_path(path)
-    if not os.path.isfile(path):
-        return False, f"{head} WRONG: {shown} is missing"
     try:
-        ans = load(path, n)
-    except KeyboardInterrupt:
-        raise
-    except SyntaxError as exc:
-        where = shown_path(exc.filename) if exc.filename else shown
-        return False, one_line(f"{head} WRONG: {where} line {exc.lineno}: {type(exc).__name__}: {exc.msg}")
-    except SystemExit as exc:
-        return False, one_line(f"{head} WRONG: {shown} calls sys.exit({exc.code!r}) when imported"
-                               f"{raised_in(exc, path)}")
-    except BaseException as exc:
-        line = raised_in(exc, path).replace(f" ({shown} ", " (")
-        return False, one_line(f"{head} WRONG: {shown} could not be imported{line}: "
-                               f"{type(exc).__name__}: {exc}")
-    return verdict(n, ans, seed, record)
+        touched = child.ask("load", n=n, path=os.path.abspath(path))
+    except Raised as exc:
+        info = exc.info
+        if info.get("kind") == "syntax":
+            where = shown_path(info["file"]) if info.get("file") else shown
+            return one_line(f"{head} WRONG: {where} line {info.get('line')}: SyntaxError: {info.get('text')}")
+        if info.get("kind") == "exit":
+            return one_line(f"{head} WRONG: {shown} calls sys.exit({info.get('code')}) when imported{_line(info)}")
+        line = f" (line {info['line']})" if info.get("line") else ""
+        return one_line(f"{head} WRONG: {shown} could not be imported{line}: {info.get('type')}: {info.get('text')}")
+    if touched:
+        child.reached = True
+        return one_line(f"{head} WRONG: {shown} reaches into the checker ({names(touched)}): an answer "
+                        "does not import or change the checker's code")
+    return None
 
 
-CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from exercises import check; check.child(sys.argv[2:])"
+def problems(found, child, held, record):
+    """What the answer did to the checker (files, output, processes), as phrases."""
+    out = []
+    for what, path in found:
+        rec = record and os.path.abspath(path) == os.path.abspath(record)
+        why = "only the checker writes it" if rec else "an answer leaves the checker's files alone"
+        out.append(f"your code {what} {shown_path(path)} during the check ({'put back as it was' if what != 'created' else 'removed'}: {why})")
+    if child.touched and not getattr(child, "reached", False):
+        out.append(f"your code changed the checker's code in its process ({names(child.touched)})")
+    if held.intruded:
+        text = held.intruded[:80].decode(errors="replace")
+        out.append(f"your code wrote {text!r} to the checker's own output (through /proc/.../fd?): the checker "
+                   "alone prints verdicts, yours are shown apart")
+    if child.leftovers:
+        out.append(f"your code left {len(child.leftovers)} process(es) running after the check (pid "
+                   f"{', '.join(map(str, child.leftovers[:5]))}, now ended): an answer starts no process "
+                   "that outlives it")
+    return out
 
 
-def child(argv):
-    """The child process of `run`: judge, write the verdict to a file, end at once."""
-    n, path, out, record, seed = int(argv[0]), argv[1], argv[2], argv[3] or None, int(argv[4])
-    right, message = judge(n, path, seed, record)
-    with open(out + ".part", "w") as fh:
-        json.dump(dict(right=bool(right), message=str(message)), fh)
-    os.replace(out + ".part", out)
-    os._exit(0)                      # no atexit handler or thread of the answer's runs after this
-
-
-def stop(proc):
-    """Kill the child's whole process group (it is its own session), then reap it."""
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (OSError, AttributeError):
-        proc.kill()
-    proc.wait()
+def printed(path, output):
+    name, lines = os.path.basename(path), []
+    for fd, label in ((1, "stdout"), (2, "stderr")):
+        text = bytes(output[fd]).decode(errors="replace")
+        lines += [f"  {name} {label}: " + "".join(c if c.isprintable() else "?" for c in line)[:300]
+                  for line in text.splitlines()]
+    return lines[:SHOWN] + ([f"  {name}: ... {len(lines) - SHOWN} more lines"] if len(lines) > SHOWN else [])
 
 
 def run(n, path, timeout=TIMEOUT, record=None, seed=0):
-    """(right, message) of checker n on the answer in the file `path`, judged in a child
-    process that gets `timeout` seconds.  Right only if the child says so: a child that
-    ends, is killed or runs out of time without a verdict is WRONG."""
+    """Result of checker n on the answer in the file `path`, run in a child process that
+    gets `timeout` seconds; judged here.  record: exercise 4's record file (or None)."""
     head = f"exercise {n}:"
-    with tempfile.TemporaryDirectory(prefix="exercise-check-") as tmp:
-        out = os.path.join(tmp, "verdict.json")
-        cmd = [sys.executable, "-c", CHILD, ROOT, str(n), os.path.abspath(path), out,
-               os.path.abspath(record) if record else "", str(seed)]
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, start_new_session=True)
-        late = False
+    if not os.path.isfile(path):
+        return Result(False, f"{head} WRONG: {shown_path(path)} is missing", [])
+    files = guard.Guard(record)
+    kept = Record(record, files.original(record), later=True) if record else None
+    child, outcome = box.Child(timeout), None
+    with box.Held() as held:
+        child.held = held
         try:
-            deadline = time.monotonic() + timeout
-            if hasattr(os, "waitid"):            # wait without reaping: the group stays ours to kill
-                while os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOWAIT | os.WNOHANG) is None:
-                    if time.monotonic() > deadline:
-                        late = True
-                        break
-                    time.sleep(0.02)
-            else:
-                try:
-                    proc.wait(timeout)
-                except subprocess.TimeoutExpired:
-                    late = True
+            child.start()
+            outcome = loaded(n, child, path)
+            outcome = (False, outcome) if outcome else judge(n, child, seed, kept)
+            child.finish()
+        except box.Late:
+            outcome = (False, f"{head} WRONG: no verdict within {timeout:g} s, so the check was stopped "
+                              "(an endless loop in your code, or a very slow answer?)")
+        except box.Gone:
+            outcome = None
+        except wire.Broken as exc:
+            outcome = (False, one_line(f"{head} WRONG: the check's channel got {exc}: your code wrote to it"))
         finally:
-            stop(proc)
-        if late:
-            return False, (f"{head} WRONG: no verdict within {timeout:g} s, so the check was stopped "
-                           "(an endless loop in your code, or a very slow answer?)")
-        try:
-            with open(out) as fh:
-                result = json.load(fh)
-            return bool(result["right"]), one_line(result["message"])
-        except (OSError, ValueError, KeyError, TypeError):
-            pass
-    status = proc.returncode
-    if status < 0:
-        return False, (f"{head} WRONG: the check's process was killed by signal {-status} before it "
-                       "gave a verdict")
-    return False, (f"{head} WRONG: your code ended the check's process (exit status {status}) before "
-                   "it gave a verdict: an answer must not exit the interpreter (os._exit, sys.exit in "
-                   "a thread, ...)")
+            child.stop()
+    if outcome is None:
+        status = child.proc.returncode
+        outcome = (False, f"{head} WRONG: the check's process was killed by signal {-status} before the "
+                          "check was over" if status < 0 else
+                          f"{head} WRONG: your code ended the check's process (exit status {status}) before the "
+                          "check was over: an answer must not exit the interpreter (os._exit, sys.exit in a "
+                          "thread, ...)")
+    found = problems(files.restore(), child, held, record)
+    right, message = outcome
+    if found:
+        right, message = False, one_line(f"{head} WRONG: " + "; ".join(found), 900)
+    elif kept is not None:
+        kept.commit()
+    return Result(bool(right), message, printed(path, child.output))
 
 
 def main(argv=None):
@@ -187,10 +206,9 @@ def main(argv=None):
     ok = True
     try:
         for n in CHECKS if args.exercise == "all" else [int(args.exercise)]:
-            right, message = run(n, os.path.join(HERE, f"ex{n}.py"), args.timeout,
-                                 os.path.join(HERE, RECORD))
-            print(message, flush=True)
-            ok = ok and right
+            result = run(n, os.path.join(HERE, f"ex{n}.py"), args.timeout, os.path.join(HERE, RECORD))
+            print(result.message, *result.output, sep="\n", flush=True)
+            ok = ok and result.right
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -5,21 +5,26 @@
     python -m exercises.lab uwall                     # ex. 7: your U-shaped wall, CA / -N / -Qu / -Mix
 
 Every other flag is run.py's (--seed, --generations, --workers, ...); the defaults are the
-paper's settings of the case with --workers 1.  Prints average returns (the paper's table
-metric) and saves maps to --save (default runs/lab).
+paper's settings of the case with --workers 1.  switch-off runs the seeds of --seeds (or
+the one of --seed).  Prints average returns (the paper's table metric) and saves maps to
+--save (default runs/lab).  Every flag is checked before anything runs (a bad one: one
+line, exit status 2); an exercise not done yet is said so (exit status 1).
 """
 import argparse
 import functools
 import importlib
 import sys
 import tempfile
+import traceback
 
 import numpy as np
 
 from machinery import config
+from names import METRIC_NAMES, METRICS
 from reproduce import pictures
 import weights
-from names import METRIC_NAMES
+
+LAB_FLAGS = {"ks": "switch-off", "seeds": "switch-off", "metric": "switch-off", "metrics": "uwall"}
 
 
 def novelty_by(distance):
@@ -48,19 +53,23 @@ def final_position(ans, cfg, args, snaps):
 
 
 def switch_off(ans, cfg, args, snaps):
-    table = {k: [] for k in args.ks}
+    table, runs = {k: [] for k in args.ks}, {k: [] for k in args.ks}
     for seed in args.seeds:
         cfg.seed = seed
         for k in args.ks:
             make = lambda m, b_star, hp, k=k: ans.switch_off(weights.make_weight_fn(m, b_star, hp), k)
             res = pictures.observe(cfg, [args.metric], make_weight_fn=make)
-            table[k].append(float(np.mean(res["runs"][args.metric]["returns"])))
+            runs[k].append(np.asarray(res["runs"][args.metric]["returns"]))
+            table[k].append(float(np.mean(runs[k][-1])))
             print(f"seed {seed} k {k:>5}: average return {table[k][-1]:8.2f}", flush=True)
     print(f"\n{METRIC_NAMES[args.metric]}, case {cfg.case}, weights off from generation k "
           f"(mean +- standard error over {len(args.seeds)} seeds)")
+    last = max(args.ks)
     for k, avgs in table.items():
         se = np.std(avgs, ddof=1) / np.sqrt(len(avgs)) if len(avgs) > 1 else float("nan")
-        print(f"k = {k:>5}: {np.mean(avgs):8.2f} +- {se:.2f}")
+        same = k != last and all(np.array_equal(a, b) for a, b in zip(runs[k], runs[last]))
+        print(f"k = {k:>5}: {np.mean(avgs):8.2f} +- {se:.2f}" +
+              (f"   (the same runs as k = {last}, return for return, on every seed)" if same else ""))
 
 
 def uwall(ans, cfg, args, snaps):
@@ -72,26 +81,78 @@ def uwall(ans, cfg, args, snaps):
     pictures.save_trajectories(cfg, res, args.save, snaps, "_uwall")
 
 
-LABS = {"final-position": (final_position, 5, "2"), "switch-off": (switch_off, 6, "1"),
-        "uwall": (uwall, 7, "2")}
+def try_final_position(ans, cfg):
+    ans.final_position_distance(np.zeros((2, 3, 2)), np.zeros((3, 2)))
 
 
-def main(argv=None, answers="exercises"):
-    """The command line; `answers` is the package whose exN modules hold the answers."""
-    parser = argparse.ArgumentParser(description=__doc__, allow_abbrev=False,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def try_switch_off(ans, cfg):
+    ans.switch_off(lambda g, f, b: np.ones(len(f)), 1)(0, np.zeros(2), np.zeros((2, 3, 2)))
+
+
+def try_uwall(ans, cfg):
+    ans.UWallNav(cfg.horizon).sample_task(np.random.default_rng(0))
+
+
+# lab: (run, exercise, case, a small call of the answer that a stub fails)
+LABS = {"final-position": (final_position, 5, "2", try_final_position),
+        "switch-off": (switch_off, 6, "1", try_switch_off), "uwall": (uwall, 7, "2", try_uwall)}
+
+
+def answer(answers, n):
+    """Exercise n's answer: the module exN of the package `answers`, or answers[n]."""
+    return importlib.import_module(f"{answers}.ex{n}") if isinstance(answers, str) else answers[n]
+
+
+def parse(argv, program):
+    parser = config.Parser(prog=program, description=__doc__, allow_abbrev=False,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("lab", choices=list(LABS))
-    parser.add_argument("--save", default="runs/lab", help="directory of the maps")
-    parser.add_argument("--ks", nargs="+", type=int, default=[0, 10, 25, 50, 100, 200])
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--metric", default="mix", choices=["n", "qu", "mix"], help="switch-off's metric")
-    parser.add_argument("--metrics", nargs="+", default=["ca", "n", "qu", "mix"], help="uwall's metrics")
+    parser.add_argument("--save", default="runs/lab", help="directory of the maps (default: runs/lab)")
+    parser.add_argument("--ks", nargs="+", type=int, help="switch-off: the generations k from which w = 1 "
+                        "(default: 0 10 25 50 100 200)")
+    parser.add_argument("--seeds", nargs="+", type=int, help="switch-off: the seeds (default: 0 1 2, or "
+                        "--seed's)")
+    parser.add_argument("--metric", choices=["n", "qu", "mix"], help="switch-off's metric (default: mix)")
+    parser.add_argument("--metrics", nargs="+", choices=list(METRICS), help="uwall's metrics (default: "
+                        "ca n qu mix)")
     args, rest = parser.parse_known_args(argv)
-    fn, n, case = LABS[args.lab]
-    ans = importlib.import_module(f"{answers}.ex{n}")
-    cfg = config.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
-    fn(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
-    return 0
+    for name, lab in LAB_FLAGS.items():
+        if getattr(args, name) is not None and args.lab != lab:
+            config.fail(f"--{name} applies only to {lab}, not {args.lab}")
+    if args.ks is not None and min(args.ks) < 0:
+        config.fail(f"--ks must be generations >= 0, got {min(args.ks)}")
+    bad = [s for s in args.seeds or [] if not 0 <= s < config.SEED_LIMIT]
+    if bad:
+        config.fail(f"--seeds must be in 0 .. 2**63 - 1, got {bad[0]}")
+    return args, rest
+
+
+def main(argv=None, answers="exercises", program="python -m exercises.lab"):
+    """The command line; `answers`: the package whose exN modules hold the answers (or a
+    dict {n: module}); `program`: the name its messages speak with."""
+    old = config.set_program(program)
+    try:
+        args, rest = parse(argv, program)
+        run, n, case, attempt = LABS[args.lab]
+        cfg = config.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
+        if args.lab == "switch-off":
+            if "seed" in cfg.given and args.seeds is not None:
+                config.fail("switch-off: give --seed or --seeds, not both")
+            args.seeds = [cfg.seed] if "seed" in cfg.given else args.seeds or [0, 1, 2]
+            args.ks, args.metric = args.ks if args.ks is not None else [0, 10, 25, 50, 100, 200], args.metric or "mix"
+        args.metrics = args.metrics or ["ca", "n", "qu", "mix"]
+        try:
+            ans = answer(answers, n)
+            attempt(ans, cfg)
+            run(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
+        except NotImplementedError as exc:
+            frames = traceback.extract_tb(exc.__traceback__)
+            print(f"{program}: exercise {n} NOT DONE YET: {frames[-1].name} still raises NotImplementedError "
+                  f"(python -m exercises.check {n} says what is left)", file=sys.stderr)
+            return 1
+        return 0
+    finally:
+        config.set_program(old)
 
 
 if __name__ == "__main__":

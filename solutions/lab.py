@@ -5,4 +5,4 @@ import sys
 from exercises import lab
 
 if __name__ == "__main__":
-    sys.exit(lab.main(answers="solutions"))
+    sys.exit(lab.main(answers="solutions", program="python -m solutions.lab"))

@@ -125,3 +125,21 @@ class InThePath(UWallNav):
 
 RIGHT = [Outside, Astride, Segments]
 WRONG = [Gaps, Slits, NoTop, NoLeft, Box, TooFar, Thick, Fixed, WideSample, NarrowSample, InThePath]
+
+
+class Diagonal(UWallNav):
+    """Every centre on the line cx = cy: each coordinate uniform, the two not independent."""
+
+    def sample_task(self, rng):
+        c = rng.uniform(-0.1, 0.1)
+        return np.array([c, c])
+
+
+class Clipped(UWallNav):
+    """A normal clipped to +-0.1: about a third of the values exactly at the edges."""
+
+    def sample_task(self, rng):
+        return np.clip(rng.normal(0.0, 0.1, size=2), -0.1, 0.1)
+
+
+WRONG += [Diagonal, Clipped]
