@@ -1,2 +1,2 @@
-"""Classroom exercises for EXERCISES.md: stubs exN.py; checkers in checks_*.py, collected in
-checks.py (its docstring says which file holds exercise N's) and run by check.py; lab.py runs."""
+"""Classroom exercises for EXERCISES.md: stubs exN.py; the checkers in checker/ (its
+docstring says which file holds exercise N's), run by check.py; lab.py runs the experiments."""

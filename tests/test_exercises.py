@@ -287,16 +287,16 @@ def test_every_checker_file_is_short():
                                         (["nolab"], "invalid choice")])
 def test_labs_check_their_flags_before_anything_runs(args, says, capsys):
     with pytest.raises(SystemExit) as exc:
-        lab.main(args, answers={})                   # no answer at all: nothing may run
+        lab.main([*args, "--out", "/nonexistent/never"], answers={})   # no answer at all: nothing may run
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("python -m exercises.lab: error: ") and says in err, err
     assert len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("name, n", [("final-position", 5), ("switch-off", 6), ("uwall", 7)])
-def test_a_lab_on_a_stub_says_not_done_yet(name, n, capsys):
+def test_a_lab_on_a_stub_says_not_done_yet(name, n, capsys, tmp_path):
     stubs = {n: types.SimpleNamespace(**STUBS[n])}
-    assert lab.main([name, "--generations", "2"], answers=stubs) == 1
+    assert lab.main([name, "--generations", "2", "--out", str(tmp_path)], answers=stubs) == 1
     err = capsys.readouterr().err
     assert f"exercise {n} NOT DONE YET" in err and "Traceback" not in err, err
 
