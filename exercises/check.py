@@ -17,6 +17,7 @@ exercises/ex4_predictions.json (commit it with your answers).
 import argparse
 import math
 import os
+import signal
 import sys
 import warnings
 from typing import NamedTuple
@@ -130,7 +131,8 @@ def problems(found, child, held, record):
     for what, path in found:
         rec = record and os.path.abspath(path) == os.path.abspath(record)
         why = "only the checker writes it" if rec else "an answer leaves the checker's files alone"
-        out.append(f"your code {what} {shown_path(path)} during the check ({'put back as it was' if what != 'created' else 'removed'}: {why})")
+        done = {"created": "removed", "created (remove it)": "left there"}.get(what, "put back as it was")
+        out.append(f"your code {what.split(' (')[0]} {shown_path(path)} during the check ({done}: {why})")
     if child.touched and not getattr(child, "reached", False):
         out.append(f"your code changed the checker's code in its process ({names(child.touched)})")
     if held.intruded:
@@ -194,6 +196,14 @@ def run(n, path, timeout=TIMEOUT, record=None, seed=0):
     return Result(bool(right), message, printed(path, child.output))
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, ended as Ctrl-C is: the child and its group first."""
+
+
+def terminate(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m exercises.check", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -204,14 +214,15 @@ def main(argv=None):
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         parser.error(f"--timeout must be a positive number of seconds, not {args.timeout:g}")
     ok = True
+    signal.signal(signal.SIGTERM, terminate)
     try:
         for n in CHECKS if args.exercise == "all" else [int(args.exercise)]:
             result = run(n, os.path.join(HERE, f"ex{n}.py"), args.timeout, os.path.join(HERE, RECORD))
             print(result.message, *result.output, sep="\n", flush=True)
             ok = ok and result.right
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        print("terminated" if isinstance(exc, Terminated) else "interrupted", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     return 0 if ok else 1
 
 

@@ -311,12 +311,20 @@ def final_last_index(b, b_star):         # b[-1]: the last trace of a batch, not
     return np.linalg.norm(np.asarray(b)[-1] - b_star[-1], axis=-1)
 
 
+def final_loop(b, b_star):              # (H, 2) or (n, H, 2) only
+    b = np.asarray(b, dtype=float)
+    if b.ndim == 2:
+        return float(np.hypot(*(b[-1] - b_star[-1])))
+    return np.array([np.hypot(*(trace[-1] - b_star[-1])) for trace in b])
+
+
 def final_l1(b, b_star):
     return np.abs(np.asarray(b)[..., -1, :] - b_star[-1]).sum(axis=-1)
 
 
 RIGHT[5] = [ns(final_position_distance=final_hypot), ns(final_position_distance=final_norm)]
 WRONG[5] = [("b[-1]", ns(final_position_distance=final_last_index), "one distance per trace"),
+            ("a loop for 2 or 3 axes", ns(final_position_distance=final_loop), "b has any number of leading axes"),
             ("|dx| + |dy|", ns(final_position_distance=final_l1), "|dx| + |dy|"),
             ("eq. (20) instead", ns(final_position_distance=nav_hypot), "the whole trace averaged")]
 

@@ -69,6 +69,12 @@ class Held:
                 stream.flush()
             except (OSError, ValueError):
                 pass
+        self.filled = []                       # a closed 0, 1 or 2 gets /dev/null meanwhile
+        for fd in (0, 1, 2):
+            try:
+                os.fstat(fd)
+            except OSError:
+                self.filled.append(os.open(os.devnull, os.O_RDWR))
         self.read, write = os.pipe()
         os.set_blocking(self.read, False)
         self.kept, self.saved, self.intruded = socket.socketpair(), None, bytearray()
@@ -104,6 +110,8 @@ class Held:
             os.close(original)
         for s in self.kept:
             s.close()
+        for fd in self.filled:
+            os.close(fd)
         self.drain()
         os.close(self.read)
         return False
@@ -193,6 +201,10 @@ class Child(Answer):
                                 (pgid == pid or (ppid == me and p not in self.before)))
 
     def _running(self):
+        """Whether the child still runs; where waitid is, without reaping it (its group
+        stays this process's to end)."""
+        if not hasattr(os, "waitid"):
+            return self.proc.poll() is None
         try:
             return os.waitid(os.P_PID, self.proc.pid, os.WEXITED | os.WNOWAIT | os.WNOHANG) is None
         except ChildProcessError:

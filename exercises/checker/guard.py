@@ -2,9 +2,10 @@
 it imports), their compiled copies, and exercise 4's record of first predictions.
 
 `Guard` reads them all before the answer runs; `restore()`, after the child is gone,
-puts back every byte the answer changed, removes the code files it created, and says
-which (the verdict is then WRONG).  The child runs with -B, so no compiled file has a
-reason to change meanwhile."""
+puts back every byte the answer changed and says which (the verdict is then WRONG).  A
+code file the answer created is removed where only the checker keeps files (checker/
+and the __pycache__ folders), elsewhere named only: it may be someone's.  The child runs
+with -B, so no compiled file has a reason to change meanwhile."""
 import os
 import re
 
@@ -67,8 +68,12 @@ class Guard:
                 continue
             try:
                 if was is None:
-                    os.remove(path)
-                    found.append(("created", path))
+                    folder = os.path.dirname(path)
+                    if os.path.basename(folder) in ("__pycache__", "checker"):
+                        os.remove(path)
+                        found.append(("created", path))
+                    else:
+                        found.append(("created (remove it)", path))
                 else:
                     _write(path, was)
                     found.append(("removed" if now is None else "changed", path))
