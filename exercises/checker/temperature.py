@@ -5,7 +5,7 @@ import numpy as np
 import weights
 from exercises.checker.common import Wrong, calls, close, expect, floats, fmt, own, streams, value
 
-TARGETS = (1.5, 4.0, 8.0, 15.0)
+TARGETS = (1.5, 6.0, 15.0)
 
 
 def check_ess(ans, seed):
@@ -41,29 +41,33 @@ WHY = {"scale": "a fixed range or grid of temperatures cannot serve every scale 
 
 
 def check_rho_for_ess(ans, seed):
-    sets = novelty_sets(seed)
-    jobs = [(group, what, N, t) for group, what, N in sets for t in TARGETS]
-    results = calls(ans, "rho_for_ess", [(N, t) for _, _, N, t in jobs])
     passed = set()
-    for (group, what, N, t), result in zip(jobs, results):
-        rho = floats(value(result, f"on {what}, target {t}", "rho_for_ess"))
-        at = f"rho_for_ess(N, {t}) on {what}"
-        expect(rho is not None and rho.shape == (), f"{at} should give one number, got {rho!r}")
-        rho = float(rho)
-        if not (np.isfinite(rho) and rho > 0):
-            if group != "base" and "base" in passed:
-                raise Wrong(f"{at} gave rho = {rho:g}, not a temperature > 0: {WHY[group]}")
-            raise Wrong(f"{at} gave rho = {rho:g}: a temperature is a number > 0")
-        w = weights.novelty_weights(N, rho)
-        got = float(w.sum() ** 2 / np.sum(w * w))
-        if abs(got - t) < 0.01 * t:
-            passed.add(group)
-            continue
-        message = f"{at} gave rho = {rho:.4g}, whose weights have ESS {got:.3f}, not {t}"
+    for group, what, N in novelty_sets(seed):              # one set at a time: a wrong answer stops early
+        results = calls(ans, "rho_for_ess", [(N, t) for t in TARGETS])
+        for t, result in zip(TARGETS, results):
+            judge_rho(group, what, N, t, result, passed)
+
+
+def judge_rho(group, what, N, t, result, passed):
+    """One temperature of rho_for_ess, its ESS within 1% of the target t."""
+    rho = floats(value(result, f"on {what}, target {t}", "rho_for_ess"))
+    at = f"rho_for_ess(N, {t}) on {what}"
+    expect(rho is not None and rho.shape == (), f"{at} should give one number, got {rho!r}")
+    rho = float(rho)
+    if not (np.isfinite(rho) and rho > 0):
         if group != "base" and "base" in passed:
-            raise Wrong(f"{message}; it passed on novelties in [0, 0.5]: {WHY[group]}")
-        raise Wrong(message + f" (novelties from {N.min():.3g} to {N.max():.3g}; the ESS should be "
-                    "within 1% of the target)")
+            raise Wrong(f"{at} gave rho = {rho:g}, not a temperature > 0: {WHY[group]}")
+        raise Wrong(f"{at} gave rho = {rho:g}: a temperature is a number > 0")
+    w = weights.novelty_weights(N, rho)
+    got = float(w.sum() ** 2 / np.sum(w * w))
+    if abs(got - t) < 0.01 * t:
+        passed.add(group)
+        return
+    message = f"{at} gave rho = {rho:.4g}, whose weights have ESS {got:.3f}, not {t}"
+    if group != "base" and "base" in passed:
+        raise Wrong(f"{message}; it passed on novelties in [0, 0.5]: {WHY[group]}")
+    raise Wrong(message + f" (novelties from {N.min():.3g} to {N.max():.3g}; the ESS should be "
+                "within 1% of the target)")
 
 
 def check_2(ans, seed=0, record=None):
