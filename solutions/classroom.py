@@ -191,7 +191,7 @@ def rho_coarse(N, target):               # ten halvings only
 
 RIGHT[2] = [ns(ess=ess, rho_for_ess=rho_bracketed), ns(ess=ess, rho_for_ess=rho_inverse)]
 WRONG[2] = [("a fixed bracket", ns(ess=ess, rho_for_ess=rho_fixed_bracket), "a fixed range or grid"),
-            ("a softmax of its own", ns(ess=ess, rho_for_ess=rho_own_softmax), "adding a constant"),
+            ("a softmax of its own", ns(ess=ess, rho_for_ess=rho_own_softmax), "weights.novelty_weights (eq. (15) with"),
             ("ten halvings", ns(ess=ess, rho_for_ess=rho_coarse), "whose weights have ESS"),
             ("1 / ESS", ns(ess=lambda w: 1 / ess(w), rho_for_ess=rho_bracketed), "which is 1 / ESS")]
 

@@ -66,6 +66,10 @@ def judge_rho(group, what, N, t, result, passed):
     message = f"{at} gave rho = {rho:.4g}, whose weights have ESS {got:.3f}, not {t}"
     if group != "base" and "base" in passed:
         raise Wrong(f"{message}; it passed on novelties in [0, 0.5]: {WHY[group]}")
+    if np.max(np.abs(N)) / rho > 709:              # where exp(N / rho) overflows
+        raise Wrong(f"{message}: at that temperature exp(N / rho) overflows (N / rho reaches "
+                    f"{np.max(np.abs(N)) / rho:.3g}), so a softmax of your own gives nan; compute the weights "
+                    "with weights.novelty_weights (eq. (15) with the largest novelty subtracted)")
     raise Wrong(message + f" (novelties from {N.min():.3g} to {N.max():.3g}; the ESS should be "
                 "within 1% of the target)")
 
