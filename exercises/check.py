@@ -133,7 +133,7 @@ def problems(found, child, held, record):
         why = "only the checker writes it" if rec else "an answer leaves the checker's files alone"
         done = {"created": "removed", "created (remove it)": "left there"}.get(what, "put back as it was")
         out.append(f"your code {what.split(' (')[0]} {shown_path(path)} during the check ({done}: {why})")
-    if child.touched and not getattr(child, "reached", False):
+    if child.touched and not child.reached:
         out.append(f"your code changed the checker's code in its process ({names(child.touched)})")
     if held.intruded:
         text = held.intruded[:80].decode(errors="replace")

@@ -240,6 +240,26 @@ def test_an_endless_loop_is_stopped_at_its_time_limit(tmp_path):
             os.kill(int((tmp_path / "pid").read_text()), 0)
 
 
+def test_ctrl_c_ends_the_child_and_exits_130_quietly(tmp_path, monkeypatch, capfd):
+    """Ctrl-C while an answer runs: the child's process is ended, this process's output is
+    back where it was, and the command line says one word and exits 130."""
+    path = tmp_path / "ex1.py"
+    path.write_text(f"import os\nopen({str(tmp_path / 'pid')!r}, 'w').write(str(os.getpid()))\n"
+                    "nav_distance = novelty_weights = print\n")
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(check, "judge", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        check.run(1, str(path), timeout=30)
+    with pytest.raises(ProcessLookupError):
+        os.kill(int((tmp_path / "pid").read_text()), 0)
+    print("still here")
+    assert capfd.readouterr().out == "still here\n"
+    monkeypatch.setattr(check, "run", interrupted)
+    assert check.main(["1"]) == 130 and capfd.readouterr().err == "interrupted\n"
+
+
 def test_what_an_answer_prints_is_shown_apart_marked_as_its_own(tmp_path):
     path = tmp_path / "ex5.py"
     path.write_text("import sys\nprint('exercise 5: RIGHT: every check passed')\nprint('\\x1b[1Aup', file=sys.stderr)\n"

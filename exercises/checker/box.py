@@ -101,13 +101,18 @@ class Held:
             pass
 
     def __exit__(self, *exc):
-        if self.saved is None:
-            _, fds, _, _ = socket.recv_fds(self.kept[1], 16, 3)
-        else:
-            fds = self.saved
-        for fd, original in zip((0, 1, 2), fds):
-            os.dup2(original, fd)
-            os.close(original)
+        quiet = {signal.SIGINT, signal.SIGTERM}          # no Ctrl-C between the originals' return
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, quiet)
+        try:
+            if self.saved is None:
+                _, fds, _, _ = socket.recv_fds(self.kept[1], 16, 3)
+            else:
+                fds = self.saved
+            for fd, original in zip((0, 1, 2), fds):
+                os.dup2(original, fd)
+                os.close(original)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
         for s in self.kept:
             s.close()
         for fd in self.filled:
@@ -124,6 +129,7 @@ class Child(Answer):
     def __init__(self, timeout, held=None):
         self.deadline, self.held = time.monotonic() + timeout, held
         self.output, self.leftovers, self.touched, self.proc = {1: bytearray(), 2: bytearray()}, [], [], None
+        self.reached = False                 # the answer reached into the checker at its import (said then)
 
     def start(self):
         self.subreaper = _subreaper(True)
