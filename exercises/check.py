@@ -213,8 +213,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         parser.error(f"--timeout must be a positive number of seconds, not {args.timeout:g}")
-    ok = True
-    signal.signal(signal.SIGTERM, terminate)
+    ok, old = True, signal.signal(signal.SIGTERM, terminate)
     try:
         for n in CHECKS if args.exercise == "all" else [int(args.exercise)]:
             result = run(n, os.path.join(HERE, f"ex{n}.py"), args.timeout, os.path.join(HERE, RECORD))
@@ -223,6 +222,8 @@ def main(argv=None):
     except KeyboardInterrupt as exc:
         print("terminated" if isinstance(exc, Terminated) else "interrupted", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        signal.signal(signal.SIGTERM, old)
     return 0 if ok else 1
 
 
