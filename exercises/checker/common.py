@@ -125,15 +125,3 @@ def value(result, context="", name=None):
                     f"{', '.join(str(i + 1) for i in result['changed'])} in place{context and ' ' + context}: "
                     "the checker's arrays are its own (compute new ones: N - N.max(), not N -= N.max())")
     return result["value"]
-
-
-def values(ans, name, arglists, contexts=None, trace_first=True):
-    """name(*args) for each args, each checked by `value`; the first call traced."""
-    out = []
-    if trace_first and arglists:
-        out += [value(calls(ans, name, arglists[:1], trace=True)[0], (contexts or [""])[0], name)]
-        arglists, contexts = arglists[1:], (contexts or [""] * (len(arglists)))[1:]
-    results = calls(ans, name, arglists) if arglists else []
-    for i, r in enumerate(results):
-        out.append(value(r, contexts[i] if contexts else "", name))
-    return out

@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from exercises.checker import shared, wire
+from exercises.checker import shared
 
 
 class State:
