@@ -305,9 +305,9 @@ def test_every_checker_file_is_short():
                                         (["switch-off", "--seed", "1", "--seeds", "2"], "--seed or --seeds"),
                                         (["uwall", "--generations", "0"], "--generations must be a positive"),
                                         (["nolab"], "invalid choice")])
-def test_labs_check_their_flags_before_anything_runs(args, says, capsys):
+def test_labs_check_their_flags_before_anything_runs(args, says, capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
-        lab.main([*args, "--out", "/nonexistent/never"], answers={})   # no answer at all: nothing may run
+        lab.main([*args, "--out", str(tmp_path)], answers={})   # no answer at all: nothing may run
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("python -m exercises.lab: error: ") and says in err, err
     assert len(err.strip().splitlines()) == 1
