@@ -21,8 +21,6 @@ TAG=DIR: a column's results directory, as tables.py takes them; table5: Table V'
 - Table V is the exception, named as such: one timing per cell has no standard error, so
   its claim is a stated threshold (10%).
 """
-import glob
-import os
 import sys
 
 import numpy as np
@@ -120,7 +118,7 @@ def judge(where, runtime=None, changes=None, seeds=None):
 
 def collect(where, runtime=None, changes=None, seeds=None):
     """The Claims of judge (which prints them)."""
-    res = {tag: resultset.load(d, changes=changes, seeds=seeds) for tag, d in where.items()}
+    res = {tag: resultset.load(d, changes=changes, seeds=seeds, tag=tag) for tag, d in where.items()}
     out = Claims()
     for tag, rs in res.items():                          # IW-IES-Mix best in every domain
         for view in views_of(tag, rs):
@@ -171,10 +169,7 @@ def collect(where, runtime=None, changes=None, seeds=None):
                     f"over {METHOD_NAMES[b1]} {d1:+.2f} +- {s1:.2f}, {n1} changes; growth {growth:+.2f} +- {se:.2f}",
                     f"growth {growth:+.2f} +- {se:.2f}")
     if runtime:
-        secs = {}
-        for d in sorted(glob.glob(os.path.join(runtime, "workers*"))):
-            for r in resultset.load(d):
-                secs.setdefault(int(os.path.basename(d)[7:]), {})[r["metric"]] = r["seconds"]
+        secs = resultset.runtime(runtime)
         gaps = [abs(s[m] / s["ca"] - 1) for s in secs.values() for m in s if "ca" in s]
         if gaps:
             out.say(max(gaps) <= 0.1, "Table V (a stated threshold, not the rule: one timing per cell): "

@@ -17,6 +17,7 @@ Used by tables.py, claims.py and every other command that reads results.
 """
 import fnmatch
 import os
+import re
 
 from machinery import results
 from machinery.results import SEEDS, identity, run_key, run_of, seed_index  # noqa: F401 (this module's readers use them)
@@ -112,3 +113,23 @@ def load_with_paths(directory, keep=None, changes=None, seeds=None, tag=None):
 def load(directory, keep=None, changes=None, seeds=None, tag=None):
     """The results files of the set under `directory` (see load_with_paths)."""
     return [r for r, _ in load_with_paths(directory, keep, changes, seeds, tag)]
+
+
+def runtime(root):
+    """Table V's timings under `root`: {worker count: {method: seconds}} from the folders
+    workers{w}/ (others are left alone).  Every file of every folder must be made with
+    the same settings but its method's own (a timing of 3 generations is not compared with
+    one of 40), and hold its seconds, a number > 0.  Raises Refused."""
+    secs, first = {}, None
+    folders = sorted(d for d in os.listdir(root) if re.fullmatch(r"workers\d+", d)) if os.path.isdir(root) else []
+    for name in folders:
+        for r, path in load_with_paths(os.path.join(root, name)):
+            if not (isinstance(r.get("seconds"), (int, float)) and r["seconds"] > 0):
+                raise Refused(f"{path}: its seconds ({r.get('seconds')!r}) are no time: Table V needs a number > 0")
+            if first is None:
+                first = r, path
+            elif results.comparable(first[0], r):
+                raise Refused(f"{first[1]} and {path} were timed with other settings "
+                              f"({'; '.join(results.comparable(first[0], r))}): Table V compares like with like")
+            secs.setdefault(int(name[len("workers"):]), {})[r["metric"]] = r["seconds"]
+    return secs

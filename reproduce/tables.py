@@ -30,15 +30,14 @@ default Case II's escape level), and how spread out the population was over the 
 claims.py judges the paper's claims on them.
 """
 import argparse
-import glob
 import os
 import sys
 
 import numpy as np
 
-from machinery import store
+from machinery import results, store
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
-from reproduce.resultset import Refused, case_key, load, load_with_paths
+from reproduce.resultset import SHARED, Refused, case_key, load, load_with_paths, runtime
 from reproduce.stats import (adaptation_metrics, bootstrap_band, count_diverged, curves_of, escape_level, escapes,
                              first_above, mean_se, paired_difference, per_run, seeds_per_change, tau_against_paper,
                              universal_policies, value, views_of)
@@ -169,7 +168,7 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
     columns, methods = TABLES[n]
     dirs = column_dirs(where, columns)
     keep = keep or {}
-    results = {tag: load(dirs[tag], keep.get(tag), changes, seeds) if os.path.isdir(dirs.get(tag, "")) else []
+    results = {tag: load(dirs[tag], keep.get(tag), changes, seeds, tag) if os.path.isdir(dirs.get(tag, "")) else []
                for tag in columns}                  # a column the protocol has not run yet: empty
     head = ["method"] + [x for tag in columns for x in
                          [case_name(tag) + VIEW_NAMES[v] for v in views_of(tag, results[tag])] + ["paper"]]
@@ -221,7 +220,7 @@ def paper_figure(n, where, path, keep=None, changes=None, seeds=None):
     dirs = column_dirs(where, [tag for tag, _ in panels])
     fig, axes = plt.subplots(1, len(panels), figsize=(max(6.5, 5 * len(panels)), 3.8), squeeze=False)
     for ax, (tag, methods) in zip(axes[0], panels):
-        results = load(dirs[tag], (keep or {}).get(tag), changes, seeds) if os.path.isdir(dirs.get(tag, "")) else []
+        results = load(dirs[tag], (keep or {}).get(tag), changes, seeds, tag) if os.path.isdir(dirs.get(tag, "")) else []
         for m in methods:
             c = curves_of(results, m)
             if not len(c):
@@ -246,10 +245,9 @@ def runtime_table(root, methods=("ca", "n", "qu", "mix")):
     """Table V: adaptation wall-clock seconds per IW-IES variant (rows) and worker count
     (columns, from root/workers{w}/), and the speed-up over 1 worker."""
     secs = {}
-    for d in sorted(glob.glob(os.path.join(root, "workers*"))):
-        w = int(os.path.basename(d)[len("workers"):])
-        for r in load(d):
-            secs.setdefault(r["metric"], {})[w] = r["seconds"]
+    for w, times in runtime(root).items():
+        for m, seconds in times.items():
+            secs.setdefault(m, {})[w] = seconds
     workers = sorted({w for v in secs.values() for w in v})
     lines = ["| workers | " + " | ".join(map(str, workers)) + " |", "| --- |" + " ---: |" * len(workers)]
     for m in methods:
@@ -388,8 +386,22 @@ def paired(p, args, final, sel):
         d, se, n = paired_difference(rs + extra, *sides)
         if n == 0:
             raise Refused(f"{names[0]} and {names[1]} share no environment change in {args[0]}")
-        lines.append(f"{names[0]} - {names[1]}: {d:+.2f} +- {se:.2f} over {n} changes")
+        lines.append(f"{names[0]} - {names[1]}: {d:+.2f} +- {se:.2f} over {n} changes"
+                     + pairable(rs + extra, sides, names))
     return "\n".join(lines)
+
+
+def pairable(files, sides, names):
+    """'' or ' (settings that differ: ...)' for a pair of methods' files: refused (Refused)
+    where they are results of other problems (resultset.SHARED: the environments, the
+    generations an average is over), the other settings they differ in named."""
+    first = [next(r for r in files if r["metric"] == side) for side in sides]
+    bad = results.comparable(*first, only=SHARED)
+    if bad:
+        raise Refused(f"{names[0]} and {names[1]} are results of other problems ({'; '.join(bad)}): "
+                      "they are not paired")
+    rest = [d for d in results.comparable(*first) if d.split(":")[0] not in SHARED]
+    return f" (settings that differ: {'; '.join(rest)})" if rest else ""
 
 
 if __name__ == "__main__":

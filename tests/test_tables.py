@@ -82,7 +82,7 @@ def test_paper_figure_has_one_panel_per_case_and_is_a_png(tmp_path):
         d = tmp_path / f"case{case}"
         d.mkdir()
         for run in range(3):
-            _result(d, "mix", run, run, [-50.0 + run, -40.0, -30.0])
+            _result(d, "mix", run, run, [-50.0 + run, -40.0, -30.0], case=case)
     path = str(tmp_path / "fig.png")
     assert tables.paper_figure(5, str(tmp_path), path) == 2
     with open(path, "rb") as fh:
