@@ -27,12 +27,13 @@ baselines() {   # robot, folder, baseline or all, extra flags...
 for set in ${@:-ranges start navigation}; do
   case $set in
     ranges)
+      # (the wide ranges' SO-CMA is the authors' line: Hopper U(0.5, 1.0), HalfCheetah U(0.5, 2.0))
       baselines hopper authors so-cma --train-velocities authors || exit 1
       for b in hist so-cma; do baselines halfcheetah authors $b --train-velocities authors || exit 1; done
+      for b in robust es-maml hist; do baselines hopper u0.5-1.0 $b --train-velocities 0.5,1.0 || exit 1; done
+      for b in robust es-maml hist; do baselines halfcheetah u0.5-2.0 $b --train-velocities 0.5,2.0 || exit 1; done
       baselines hopper authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1
-      baselines halfcheetah authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1
-      baselines hopper u0.5-1.0 all --train-velocities 0.5,1.0 || exit 1
-      baselines halfcheetah u0.5-2.0 all --train-velocities 0.5,2.0 || exit 1 ;;
+      baselines halfcheetah authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1 ;;
     start)
       for robot in swimmer hopper halfcheetah; do
         log "$robot --metric all --episode-start fixed, 10 x 3" $D/start/run.log
