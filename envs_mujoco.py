@@ -226,6 +226,17 @@ ROBOTS = dict(zip(names.ROBOTS, (Swimmer, Hopper, HalfCheetah)))      # names.py
 VELOCITIES = ("uniform", "authors", "paper")
 
 
+def register():
+    """Gymnasium ids for the robots at a goal velocity: gymnasium.make("iwies/HopperVel-v0")
+    is Hopper() (keywords: horizon, velocities); set_task([v_g]) sets the goal velocity."""
+    for cls in ROBOTS.values():
+        if f"iwies/{cls.__name__}Vel-v0" not in gymnasium.registry:
+            gymnasium.register(f"iwies/{cls.__name__}Vel-v0", entry_point=f"{__name__}:{cls.__name__}")
+
+
+register()
+
+
 def make(robot, horizon=100, velocities="authors"):
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; choose from {sorted(ROBOTS)}")

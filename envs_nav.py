@@ -232,6 +232,18 @@ def escape_level(horizon):
 CASES = {1: GoalNav, 2: ObstacleNav, 3: PuddleNav}
 
 
+def register():
+    """Gymnasium ids for the three cases, so that other RL code can make them:
+    gymnasium.make("iwies/GoalNav-v0") is GoalNav(), and so on (keywords: horizon, and
+    Case III's puddle_rule); set_task(task) then moves to another environment."""
+    for cls in CASES.values():
+        if f"iwies/{cls.__name__}-v0" not in gymnasium.registry:
+            gymnasium.register(f"iwies/{cls.__name__}-v0", entry_point=f"{__name__}:{cls.__name__}")
+
+
+register()
+
+
 def make(case, horizon=100, puddle_rule="segment"):
     """The navigation environment of `case` (1, 2 or 3) with horizon H (Case III: and
     PuddleNav's puddle rule)."""

@@ -230,3 +230,26 @@ def test_fixed_episode_start_gives_every_generation_the_same_start(tmp_path):
     p = subprocess.run([sys.executable, "run.py", "--case", "1", "--episode-start", "fixed", "--out", str(tmp_path / "x")],
                        cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "applies only to the robots" in p.stderr
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_gymnasium_make_gives_the_projects_robot(robot):
+    """Importing envs_mujoco registers iwies/<Robot>Vel-v0: the same robot as make(robot), step for step."""
+    import gymnasium
+    cls = envs_mujoco.ROBOTS[robot]
+    made = gymnasium.make(f"iwies/{cls.__name__}Vel-v0", horizon=20)
+    own = envs_mujoco.make(robot, 20)
+    for env in (made.unwrapped, own):
+        env.set_task([0.7])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                   # Gymnasium's note on unbounded observation boxes
+        check_env(made.unwrapped)
+    (a, _), (b, _) = own.reset(seed=3), made.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        assert np.array_equal(a, b)
+        action = rng.uniform(-1, 1, own.action_space.shape)
+        (a, ra, ta, ua, _), (b, rb, tb, ub, _) = own.step(action), made.step(action)
+        assert (ra, ta, ua) == (rb, tb, ub)
+        if ta or ua:
+            break

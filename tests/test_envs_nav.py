@@ -218,3 +218,26 @@ def test_authors_tasks_are_their_rows_and_their_m1(tmp_path):
     grid = envs_nav.authors_rows("navi_v3")
     assert np.all(np.isin(grid[:, :6], (-0.25, 0.0, 0.25))) and np.all(np.isin(grid[:, 6:], (-0.5, 0.0, 0.5)))
     assert list(envs_nav.GoalNav.authors_m1) == [0.25, 0.25]
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_gymnasium_make_gives_the_projects_environment(case):
+    """Importing envs_nav registers iwies/<Case>-v0: the same environment as make(case), step for step."""
+    import gymnasium
+    cls = envs_nav.CASES[case]
+    made = gymnasium.make(f"iwies/{cls.__name__}-v0", horizon=30)
+    check_env(made.unwrapped)
+    own = envs_nav.make(case, 30)
+    task = own.sample_task(np.random.default_rng(case))
+    own.set_task(task)
+    made.unwrapped.set_task(task)
+    rng = np.random.default_rng(0)
+    (a, _), (b, _) = own.reset(seed=1), made.reset(seed=1)
+    for _ in range(30):
+        assert np.array_equal(a, b)
+        action = rng.uniform(-0.1, 0.1, 2)
+        (a, ra, ta, ua, _), (b, rb, tb, ub, _) = own.step(action), made.step(action)
+        assert (ra, ta, ua) == (rb, tb, ub)
+        if ta or ua:
+            break
+    assert type(made.unwrapped) is cls
