@@ -83,7 +83,7 @@ class Locomotion(gymnasium.Env):
         d = self.data
         self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
         self.com = d.subtree_com[self.root]             # (3,) the robot's centre of mass
-        self.torso = d.xipos[self.root]                 # (3,) the root body's (HalfCheetah's obs)
+        self.torso = getattr(d, getattr(self, "torso_field", "xipos"))[self.root]   # (3,) HalfCheetah's obs
         self._bad = [d.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADCTRL,
                      mujoco.mjtWarning.mjWARN_BADQPOS,
                      mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
@@ -212,8 +212,17 @@ class HalfCheetah(Locomotion):
     authors_v = (0.5, ((0.1, 0.5), (0.8, 2.0)))
     paper_v = (1.4, 1.6, 1.8, 2.0, 1.4, 1.6, 2.0, 1.4, 1.6, 2.0)   # rows 6-9 16 17 19 26 27 29
 
+    def __init__(self, horizon=100, velocities="authors", torso="xipos"):
+        """torso: 'xipos', the torso's centre of mass (the paper's text), or 'xpos', its
+        frame origin (what the authors' get_body_com returns), for the observation's end."""
+        if torso not in ("xipos", "xpos"):
+            raise ValueError(f"torso must be xipos or xpos, got {torso!r}")
+        self.torso_field = torso
+        super().__init__(horizon, velocities)
+
     def _obs(self):
-        """The usual 17 numbers plus the torso's centre of mass (3), as the paper's Fig. 8."""
+        """The usual 17 numbers plus the torso's position (3): its centre of mass, as the
+        paper's Fig. 8 (or its frame origin, torso='xpos')."""
         return np.concatenate((self.qpos[1:], self.qvel, self.torso))
 
     def _noise(self):
@@ -237,7 +246,8 @@ def register():
 register()
 
 
-def make(robot, horizon=100, velocities="authors"):
+def make(robot, horizon=100, velocities="authors", **kw):
+    """The robot's environment (kw: HalfCheetah's torso)."""
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; choose from {sorted(ROBOTS)}")
-    return ROBOTS[robot](horizon, velocities)
+    return ROBOTS[robot](horizon, velocities, **kw)

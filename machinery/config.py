@@ -55,6 +55,9 @@ class Config:
     tasks: str = arg("drawn", "navigation: the new environments: drawn (M_1 and each change from "
                      "--env-seed) or authors (run r's change k is row r + k - 1 (mod 10) of the "
                      "authors' tasks.npy, M_1 theirs: data/authors-tasks)", choices=["drawn", "authors"])
+    torso: str = arg("xipos", "HalfCheetah: the torso position its observation ends with: xipos (the "
+                     "torso's centre of mass, as the paper's text) or xpos (its frame origin, as the "
+                     "authors' get_body_com)", choices=["xipos", "xpos"])
     puddle_rule: str = arg("segment", "Case III: segment (a move is refused when its segment touches a "
                            "puddle) or point (the authors': only when the new point lies in one)",
                            choices=["segment", "point"])
@@ -217,7 +220,8 @@ def is_protocol(cfg):
 APPLIES = (("goal_velocities", ROBOTS, "the robots"),
            ("episode_start", ROBOTS, "the robots (a navigation episode always starts at one place)"),
            ("tasks", ("1", "2", "3"), "the navigation cases"),
-           ("puddle_rule", ("3",), "Case III (the puddles)"))
+           ("puddle_rule", ("3",), "Case III (the puddles)"),
+           ("torso", ("halfcheetah",), "HalfCheetah"))
 SEED_LIMIT = 2 ** 63        # seeds are hashed as 64-bit ints (nes.hash_key): larger ones would wrap
 
 

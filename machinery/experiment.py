@@ -44,6 +44,7 @@ def pretrained(cfg, evaluator, task, log):
                lr=cfg.pretrain_lr, hidden=list(nes.HIDDEN), version=2)
     if cfg.fitness != "utility":
         key["fitness"] = cfg.fitness
+    key.update(env_key(cfg))
 
     def compute():
         theta, b, returns = nes.pretrain(evaluator, task, cfg, cfg.seed,
@@ -53,6 +54,14 @@ def pretrained(cfg, evaluator, task, log):
                   behaviour=evaluator.env.behaviour().shape)
     z = store.cached(cache_dir(cfg), f"pretrain-case{cfg.case}", key, compute, log, "pre-trained theta*", shapes)
     return z["theta"], z["behaviour"], z["returns"].tolist()
+
+
+def env_key(cfg):
+    """What a cached policy's key adds for an environment that is not the default one
+    (Case III's puddle rule, HalfCheetah's torso): nothing for the defaults, so their old
+    keys and caches stay valid."""
+    return {name: getattr(cfg, name) for name, default in (("puddle_rule", "segment"), ("torso", "xipos"))
+            if getattr(cfg, name) != default}
 
 
 def progress(cfg, label, generations, log):
@@ -107,13 +116,14 @@ def plot_curves(path, cfg, curves):
         plt.close(fig)
 
 
-def env_factory(case, horizon, velocities="authors", puddle_rule="segment"):
+def env_factory(case, horizon, velocities="authors", puddle_rule="segment", torso="xipos"):
     """A picklable callable that builds the environment of `case` (workers call it too);
     velocities: the robots' goal-velocity distribution (--goal-velocities); puddle_rule:
-    Case III's (--puddle-rule)."""
+    Case III's (--puddle-rule); torso: HalfCheetah's observation (--torso)."""
     if case in ROBOTS:
         import envs_mujoco          # only the robots need mujoco
-        return functools.partial(envs_mujoco.make, case, horizon, velocities)
+        return functools.partial(envs_mujoco.make, case, horizon, velocities,
+                                 **({"torso": torso} if torso != "xipos" else {}))
     return functools.partial(envs_nav.make, int(case), horizon, puddle_rule)
 
 
@@ -165,6 +175,7 @@ def run_baseline(cfg, method, make_env, record, log):
             key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)
         if box and box != baselines.TRAIN[cfg.case]:     # keys of the default ranges stay as they were
             key["train"] = [box[0][0], box[1][0]]
+        key.update(env_key(cfg))
         shapes = dict(theta=method.init_theta(ev.env, np.random.default_rng(0)).shape)
         theta_u = store.cached(cache_dir(cfg), f"universal-{method.name}-case{cfg.case}", key, compute,
                                log, f"{method.label}'s universal policy", shapes)["theta"]
@@ -181,7 +192,7 @@ def run(cfg, log=print):
     are not already on disk (with --resume), one results file per change as soon as it
     is adapted; then the learning curves of every requested method from disk (also when
     interrupted).  Returns ({method: [average return per change]}, saved paths)."""
-    make_env = env_factory(cfg.case, cfg.horizon, cfg.goal_velocities, cfg.puddle_rule)
+    make_env = env_factory(cfg.case, cfg.horizon, cfg.goal_velocities, cfg.puddle_rule, cfg.torso)
     cfg.task_list = draw_tasks(cfg, make_env())
     metrics, methods = methods_of(cfg)
     held = lock.hold(cfg.out, {m: {k: v for k, v in results.settings(cfg, m).items() if k not in results.SEEDS}

@@ -61,11 +61,11 @@ WEIGHTED = ("schedule", "mixing", "distance", "rho_n", "rho_q", "decay_n", "deca
 NOVELTY = ("novelty_ref",)         # -N and -Mix only; added after format 2: a file without it had "old"
 LATER_BASELINE = ("train_velocities", "universal_generations")   # the baselines'; a file without them had the defaults
 # Added later, for the cases they apply to: a file without them had the defaults.
-LATER_CASE = {"episode_start": ROBOTS, "tasks": ("1", "2", "3"), "puddle_rule": ("3",)}
+LATER_CASE = {"episode_start": ROBOTS, "tasks": ("1", "2", "3"), "puddle_rule": ("3",), "torso": ("halfcheetah",)}
 SEEDS = ("seed", "env_seed", "universal_seed")      # differ from file to file of one set
 # The settings that define the environments a run adapts in (its env seed aside): files
 # that differ in one of these are results of other problems, never compared.
-ENVIRONMENT = ("case", "discrepancy", "horizon", "goal_velocities", "tasks", "puddle_rule", "episode_start")
+ENVIRONMENT = ("case", "discrepancy", "horizon", "goal_velocities", "tasks", "puddle_rule", "episode_start", "torso")
 
 
 def settings(cfg, method):

@@ -30,7 +30,7 @@ from reproduce import tables
 PASS_ON = ("pop", "sigma", "horizon", "generations", "lr", "pretrain_generations", "pretrain_lr",
            "fitness", "schedule", "mixing", "distance", "novelty_ref", "rho_n", "rho_q", "decay_n", "decay_q",
            "delta_rho_n", "delta_rho_q", "goal_velocities", "start_method", "train_velocities",
-           "universal_generations", "episode_start", "tasks", "puddle_rule")
+           "universal_generations", "episode_start", "tasks", "puddle_rule", "torso")
 PROTOCOL_OWN = ("workers", "pool", "out", "cache", "runs", "seeds", "table", "figure", "quick", "quiet")
 ONE_CASE = ("case", "metric", "baseline", "discrepancy")
 QUICK = dict(generations=6, pretrain_generations=6, pop=4)

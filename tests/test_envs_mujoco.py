@@ -253,3 +253,22 @@ def test_gymnasium_make_gives_the_projects_robot(robot):
         assert (ra, ta, ua) == (rb, tb, ub)
         if ta or ua:
             break
+
+
+def test_torso_xpos_ends_the_observation_with_the_frame_origin_and_keys_its_caches(tmp_path):
+    """--torso xpos (the authors' get_body_com): HalfCheetah's last three numbers are the
+    torso frame's origin, the rest unchanged; recorded, in the pre-training cache's key."""
+    ours, theirs = envs_mujoco.make("halfcheetah", 10), envs_mujoco.make("halfcheetah", 10, torso="xpos")
+    a, b = ours.reset(seed=2)[0], theirs.reset(seed=2)[0]
+    assert np.array_equal(a[:17], b[:17]) and np.array_equal(b[17:], theirs.data.xpos[1])
+    assert np.array_equal(a[17:], ours.data.xipos[1]) and a[17] - b[17] > 0.1       # the centre of mass is ahead
+    run = functools.partial(subprocess.run, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    tiny = ["run.py", "--case", "halfcheetah", "--metric", "ca", "--pretrain-generations", "1", "--generations", "1",
+            "--pop", "2", "--horizon", "5", "--workers", "1", "--cache", str(tmp_path / "cache")]
+    assert run([sys.executable, *tiny, "--out", str(tmp_path / "a")]).returncode == 0
+    p = run([sys.executable, *tiny, "--torso", "xpos", "--out", str(tmp_path / "b")])
+    assert p.returncode == 0 and "loaded" not in p.stdout, p.stdout + p.stderr      # its own pre-training
+    with open(tmp_path / "b" / "casehalfcheetah_ca_change1_seed0.json") as fh:
+        assert json.load(fh)["settings"]["torso"] == "xpos"
+    p = run([sys.executable, "run.py", "--case", "hopper", "--torso", "xpos", "--out", str(tmp_path / "c")])
+    assert p.returncode == 2 and "--torso applies only to HalfCheetah" in p.stderr
