@@ -11,7 +11,9 @@
 #           fixed), the three robots, 10 changes x 3 seeds
 #   navigation  Tables IV and VI on the authors' navigation tasks (--tasks authors; Case III
 #           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds, all nine methods
-# Usage: bash reproduce/run_like_authors.sh [ranges] [start] [navigation]   (default: all, in order)
+#   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
+#           10 changes x 1 seed, against the protocol's seed-0 files
+# Usage: bash reproduce/run_like_authors.sh [ranges] [start] [navigation] [torso]   (default: all, in order)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 D=results/locomotion/like-authors
@@ -24,7 +26,7 @@ baselines() {   # robot, folder, baseline or all, extra flags...
       --workers 2 --resume --quiet --out "$out" "$@" >> $D/ranges/run.log 2>&1 || return 1
   done
 }
-for set in ${@:-ranges start navigation}; do
+for set in ${@:-ranges start navigation torso}; do
   case $set in
     ranges)
       # (the wide ranges' SO-CMA is the authors' line: Hopper U(0.5, 1.0), HalfCheetah U(0.5, 2.0))
@@ -47,6 +49,10 @@ for set in ${@:-ranges start navigation}; do
       log "--table 6 --tasks authors --puddle-rule point, 10 x 3" results/navigation/authors-tasks/run.log
       nice python run.py --table 6 --tasks authors --puddle-rule point --workers 2 \
         --out results/navigation/authors-tasks >> results/navigation/authors-tasks/run.log 2>&1 || exit 1 ;;
-    *) echo "bash reproduce/run_like_authors.sh: unknown set $set (ranges, start, navigation)" >&2; exit 2 ;;
+    torso)
+      log "halfcheetah --metric all --torso xpos, 10 x 1" $D/torso/run.log
+      nice python run.py --case halfcheetah --metric all --runs 10 --seeds 1 --torso xpos --workers 2 \
+        --out $D/torso >> $D/torso/run.log 2>&1 || exit 1 ;;
+    *) echo "bash reproduce/run_like_authors.sh: unknown set $set (ranges, start, navigation, torso)" >&2; exit 2 ;;
   esac
 done
