@@ -380,8 +380,12 @@ def paired(p, args, final, sel):
         return [dict(r, metric=tag or r["metric"], **({"average_return": r["final_return"]} if final else {}))
                 for r in load(d, **sel) if metric is None or r["metric"] == metric]
     rs, lines = results_of(args[0]), []
+    cases = {case_key(r) for r in rs}
+    if len(cases) > 1:
+        raise Refused(f"{args[0]} holds files of {len(cases)} cases: pair within one case's folder")
     for sides in pairs:
-        extra = [r for side in sides if "@" in side for r in results_of(side.split("@", 1)[1], side.split("@")[0], side)]
+        extra = [r for side in sides if "@" in side for r in results_of(side.split("@", 1)[1], side.split("@")[0], side)
+                 if case_key(r) in cases]          # another folder's files of this case only
         names = [METHOD_NAMES[side.split("@")[0]] + (f" ({side.split('@', 1)[1]})" if "@" in side else "") for side in sides]
         d, se, n = paired_difference(rs + extra, *sides)
         if n == 0:
