@@ -42,3 +42,35 @@ def test_bad_arguments_are_one_line_before_any_timing(capsys):
         with pytest.raises(SystemExit) as stop:
             benchmark.main(argv)
         assert stop.value.code == 2 and capsys.readouterr().err == f"benchmark.py: error: {says}\n"
+
+
+def test_the_arithmetic_limit_does_the_environments_geometry():
+    """reproduce.limit's vectorised slab test refuses exactly the moves ObstacleNav refuses
+    inside the box (pymunk's segment query), and its bare generation runs every instance."""
+    import envs_nav
+    from reproduce import limit
+    env = envs_nav.make(2)
+    task = np.array([0.04, -0.07])
+    env.set_task(task)
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-0.6, 0.6, (4000, 2))
+    q = p + rng.uniform(-0.1, 0.1, (4000, 2))
+    inside = np.all(np.abs(p - task) < 0.3, axis=1)                 # a start inside the square: never reached
+    fast = limit.square_blocks(p, q, task - 0.3, task + 0.3)
+    slow = np.array([env.blocked(*a, *b) for a, b in zip(p, q)])
+    assert np.array_equal(fast[~inside], slow[~inside]) and fast[~inside].sum() > 100
+    layers = limit.stacked_layers(5, 2, 2, rng)
+    for case in (1, 2):
+        total = limit.bare_generation(case, layers, task, envs_nav.CASES[case].start)
+        assert total.shape == (5,) and np.all(total < 0)
+
+
+def test_the_limit_command_prints_its_ratios():
+    from reproduce import limit
+    import contextlib
+    import io
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert limit.main(["--cases", "1", "--workers", "1", "--generations", "1", "--rounds", "1"]) == 0
+    (row,) = [line.split() for line in out.getvalue().splitlines()[1:]]
+    assert row[:2] == ["1", "1"] and float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), abs=0.01)
