@@ -56,7 +56,7 @@ def print_table(cfg, table):
 def protocol_means(tag, methods):
     """{method: (mean, standard error over changes)} of the committed protocol's development
     set (changes 0-9 x 3 seeds) for this case, or {} where the clone has none."""
-    from reproduce import resultset, stats
+    from reproduce.reading import resultset, stats
     d = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "protocol", f"case{tag}")
     if not os.path.isdir(d):
         return {}

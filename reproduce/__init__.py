@@ -1,5 +1,5 @@
-"""The reproduction study: the paper's protocol (protocol), its tables, figures and claims
-(tables, claims, pictures), what it costs (benchmark, cost), the Case II escape study
-(escape, escape_runs, escape_tables, remedies), and the shell scripts that ran each
-committed result in results/.  Every module with a command line runs as
-`python -m reproduce.NAME`."""
+"""The reproduction study, by kind: the paper's protocol (protocol: `run.py --table N`),
+reading results (reading/), studies beyond the tables (studies/), speed and cost (speed/),
+pictures of the weights (pictures), and the shell recipes that made every committed
+result (recipes/, with the map of results/ in recipes/README.md).  Every module with a
+command line runs as `python -m reproduce.<path>`."""

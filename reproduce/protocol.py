@@ -23,7 +23,7 @@ from machinery import config, lock, pool, results, store
 from machinery.config import APPLIES, fail, protocol_root
 from machinery.experiment import methods_of, missing, run, tag
 from names import BASELINES, METHOD_NAMES, METRICS, ROBOTS
-from reproduce import tables
+from reproduce.reading import tables
 
 # The protocol passes these on to every job; its own are PROTOCOL_OWN, and --runs/--seeds
 # without --table/--figure also take the case and methods (ONE_CASE).  Others are an error.

@@ -4,7 +4,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from reproduce import benchmark
+from reproduce.speed import benchmark
 
 
 def test_interleaved_calls_each_timer_once_per_round_in_turn():
@@ -45,10 +45,10 @@ def test_bad_arguments_are_one_line_before_any_timing(capsys):
 
 
 def test_the_arithmetic_limit_does_the_environments_geometry():
-    """reproduce.limit's vectorised slab test refuses exactly the moves ObstacleNav refuses
+    """reproduce.speed.limit's vectorised slab test refuses exactly the moves ObstacleNav refuses
     inside the box (pymunk's segment query), and its bare generation runs every instance."""
     import envs_nav
-    from reproduce import limit
+    from reproduce.speed import limit
     env = envs_nav.make(2)
     task = np.array([0.04, -0.07])
     env.set_task(task)
@@ -66,7 +66,7 @@ def test_the_arithmetic_limit_does_the_environments_geometry():
 
 
 def test_the_limit_command_prints_its_ratios():
-    from reproduce import limit
+    from reproduce.speed import limit
     import contextlib
     import io
     out = io.StringIO()

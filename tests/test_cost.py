@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from reproduce import cost
+from reproduce.speed import cost
 
 
 def test_measured_cost_sums_jobs_per_column_and_wall_clock_per_session(tmp_path, capsys):

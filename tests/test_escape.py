@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 import envs_nav
-from reproduce import escape
-from reproduce import escape_runs
-from reproduce import escape_tables
+from reproduce.studies.escape import command as escape
+from reproduce.studies.escape import runs as escape_runs
+from reproduce.studies.escape import tables as escape_tables
 from machinery import experiment
 import nes
 from machinery import pool
-from reproduce import remedies
-from reproduce import stats
+from reproduce.studies.escape import remedies
+from reproduce.reading import stats
 import weights
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -230,7 +230,7 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     theta_file = tmp_path / "theta.npz"
     np.savez(theta_file, theta=nes.init_theta(2, 2, np.random.default_rng(3)), b_star=np.zeros((20, 2)))
     out = tmp_path / "map"
-    cmd = [sys.executable, "-m", "reproduce.escape", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
+    cmd = [sys.executable, "-m", "reproduce.studies.escape.command", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
            "--methods", "ca,n", "--out", str(out), "--cache", str(tmp_path / "cache"), "--generations", "2",
            "--horizon", "20", "--quiet", "--full"]
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)

@@ -16,7 +16,7 @@ from machinery import config
 from machinery import preflight
 from machinery import experiment
 from machinery import store
-from reproduce import tables
+from reproduce.reading import tables
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["--generations", "5", "--pretrain-generations", "5", "--horizon", "20"]
@@ -152,7 +152,7 @@ def test_tables_name_and_skip_an_unreadable_file(tmp_path):
     assert cli("--case", "1", "--metric", "ca", *TINY, "--out", str(tmp_path), "--workers", "1").returncode == 0
     with open(tmp_path / "case1_qu_change1_seed3.json", "w") as fh:
         fh.write("{\"metric\": \"qu\", \"ret")
-    p = subprocess.run([sys.executable, "-m", "reproduce.tables", str(tmp_path)], cwd=ROOT, capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "reproduce.reading.tables", str(tmp_path)], cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 0 and "| CA |" in p.stdout
     assert "case1_qu_change1_seed3.json cannot be read" in p.stderr and "Traceback" not in p.stderr
 

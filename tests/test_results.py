@@ -52,7 +52,7 @@ def test_a_fifo_a_directory_and_a_dangling_link_named_like_results_are_skipped(t
         err = capsys.readouterr().err
         assert what in err and err.count("\n") == 1, err
         assert os.path.lexists(path)                            # named, left alone
-    from reproduce import resultset
+    from reproduce.reading import resultset
     assert resultset.load(str(tmp_path)) == []
     _, r = _record(tmp_path)
     results.write(fifo, r)                                      # a run replaces the FIFO with its file

@@ -9,7 +9,6 @@ import time
 
 import pytest
 
-from machinery import experiment
 from machinery import results
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -81,7 +80,7 @@ def test_command_line_adapts_and_saves_results(tmp_path):
     assert ca["tasks"] == r["tasks"] and ca["returns"][0] == r["returns"][0]   # same theta* to start
     table = p.stdout[p.stdout.index("Average return"):]
     assert "CA " in table and "IW-IES-Qu" in table and "python run.py --table 4" in table
-    from reproduce import resultset, stats            # beside it, the committed protocol's mean of the same case
+    from reproduce.reading import resultset, stats            # beside it, the committed protocol's mean of the same case
     rs = resultset.load(os.path.join(ROOT, "results", "protocol", "case1"), changes=range(10), seeds=3)
     qu = "IW-IES-Qu %.2f +- %.2f" % stats.mean_se(stats.per_run(rs, "qu")[0])
     assert "Our protocol on the same case (10 changes x 3 seeds" in table and qu in table
@@ -257,7 +256,7 @@ def test_every_command_in_the_docs_exists_and_answers_help():
     if not os.path.isdir(os.path.join(ROOT, "solutions")):      # a teacher deleted the answers
         modules = [m for m in modules if not m.startswith("solutions.")]
     scripts = sorted({s for _, s in found if s} | {m for m, _ in found if m.endswith(".py")})
-    assert "reproduce.tables" in modules and "exercises.check" in modules and "run.py" in scripts
+    assert "reproduce.reading.tables" in modules and "exercises.check" in modules and "run.py" in scripts
     missing = [s for s in scripts if not os.path.isfile(os.path.join(ROOT, s))]
     assert not missing, missing
     procs = {m: subprocess.Popen([sys.executable, *(["-m", m] if m in modules else [m]), "--help"], cwd=ROOT,
@@ -279,9 +278,10 @@ def test_the_python_snippets_in_the_docs_run_on_the_committed_results():
         text = open(os.path.join(ROOT, f)).read()
         blocks += [(f, text[:m.start()].count("\n") + 1, textwrap.dedent(m.group(1)))
                    for m in re.finditer(r"```bash\n(.*?)```", text, re.S)
-                   if "python -c" in m.group(1) and "from reproduce import" in m.group(1)]
+                   if "python -c" in m.group(1) and "from reproduce" in m.group(1)]
     assert len(blocks) >= 5
-    procs = [(f, line, subprocess.Popen(["bash", "-c", block], cwd=ROOT, stdout=subprocess.PIPE,
+    env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
+    procs = [(f, line, subprocess.Popen(["bash", "-c", block], cwd=ROOT, stdout=subprocess.PIPE, env=env,
                                         stderr=subprocess.PIPE, text=True)) for f, line, block in blocks]
     failed = [(f, line, p.communicate(timeout=300)[1][-300:]) for f, line, p in procs]
     failed = [x for x, (_, _, p) in zip(failed, procs) if p.returncode != 0]

@@ -6,8 +6,8 @@ import os
 import numpy as np
 import pytest
 
-from reproduce import claims
-from reproduce import resultset, stats, tables
+from reproduce.reading import claims
+from reproduce.reading import resultset, stats, tables
 
 
 def test_mean_and_standard_error_hand_computed():
@@ -201,7 +201,7 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
         _result(main, "mix", run, run, [a, a + 2])           # average a + 1, final a + 2
         _result(main, "ca", run, run, [b, b])
     def paired(*flags):
-        return subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", *flags, str(main), "mix:ca"],
+        return subprocess.run([sys.executable, "-m", "reproduce.reading.tables", "--paired", *flags, str(main), "mix:ca"],
                               capture_output=True, text=True, check=True).stdout
     # averages: differences 5 and 11 -> 8 +- 3; finals: 6 and 12 -> 9 +- 3
     assert paired() == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
@@ -210,7 +210,7 @@ def test_paired_command_prints_hand_computed_differences(tmp_path):
     other.mkdir()
     for run, a in enumerate([-11.0, -25.0]):                  # METHOD@DIR: another directory's files
         _result(other, "mix", run, run, [a, a])
-    out = subprocess.run([sys.executable, "-m", "reproduce.tables", "--paired", str(main), f"mix@{other}:ca"],
+    out = subprocess.run([sys.executable, "-m", "reproduce.reading.tables", "--paired", str(main), f"mix@{other}:ca"],
                          capture_output=True, text=True, check=True).stdout
     assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5
 
@@ -227,7 +227,7 @@ def test_a_paired_difference_pairs_only_the_seeds_both_methods_ran(tmp_path):
 
 
 def test_selection_picks_the_same_best_changes_for_every_method(tmp_path):
-    from reproduce import selection
+    from reproduce.reading import selection
     for run in range(12):                        # -Mix is -10 - run: best on changes 0-9; CA = -Mix - 10
         for metric, avg in [("fs", -50.0), ("ca", -20.0 - run), ("n", -30.0), ("qu", -15.0), ("mix", -10.0 - run)]:
             _result(tmp_path, metric, run, run, [avg, avg])
@@ -241,10 +241,10 @@ def test_selection_picks_the_same_best_changes_for_every_method(tmp_path):
 
 def test_the_committed_verdicts_are_what_claims_prints():
     """README.md's and docs/report.md's verdict blocks equal claims.py's output on the
-    committed results (bash reproduce/make_report.sh writes them); outside the block the
+    committed results (bash reproduce/recipes/make_report.sh writes them); outside the block the
     README states no verdict by hand."""
     import re
-    from reproduce import verdicts
+    from reproduce.reading import verdicts
     assert verdicts.main(["--check"]) == 0
     with open(os.path.join(verdicts.ROOT, "README.md")) as fh:
         text = fh.read()
@@ -336,7 +336,7 @@ def test_a_difference_without_spread_is_as_far_from_zero_as_its_sign_says():
 
 
 def test_the_readme_summary_has_a_row_per_claim_and_a_column_per_set():
-    from reproduce import verdicts
+    from reproduce.reading import verdicts
     text = verdicts.summary()
     assert "| claim | development (0-9 x 3) | held-out (10-19 x 3) |" in text
     row = [line for line in text.splitlines() if line.startswith("| Case 1: IW-IES-Mix has the best")][0]
@@ -345,7 +345,7 @@ def test_the_readme_summary_has_a_row_per_claim_and_a_column_per_set():
 
 
 def test_a_set_in_progress_is_named_as_incomplete(tmp_path):
-    from reproduce import verdicts
+    from reproduce.reading import verdicts
     for run in (0, 1):
         for s in (0, 1):
             _result(tmp_path, "mix", run, run + 1000 * s, [-1.0, -1.0])

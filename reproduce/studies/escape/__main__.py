@@ -1,0 +1,5 @@
+import sys
+
+from reproduce.studies.escape.command import main
+
+sys.exit(main())
