@@ -7,6 +7,7 @@ import dataclasses
 import importlib.util
 import math
 import os
+import re
 import sys
 from dataclasses import dataclass, field
 from typing import Optional
@@ -141,8 +142,19 @@ def set_program(name):
     return old
 
 
+# What argparse takes for a value, not a flag, after a flag that wants one: a negative
+# number, -inf and -nan too (argparse's own test knows only -1 and -.5, so `--lr -inf` was
+# "expected one argument" instead of reaching the check that names it).
+NUMBER = re.compile(r"^-((\d+\.?\d*|\.\d+)(e[-+]?\d+)?|inf|infinity|nan)$", re.IGNORECASE)
+
+
 class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line, PROGRAM: error: ..., and exit status 2."""
+    """An ArgumentParser whose errors are one line, PROGRAM: error: ..., and exit status 2;
+    a negative number (-1e-3, -inf) is a value (NUMBER)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NUMBER
 
     def error(self, message):            # one line and exit status 2, before any work
         fail(message)

@@ -177,8 +177,11 @@ def died(pool):
     """WorkerDied naming the process of `pool` that ended (the pool stops the others with
     SIGTERM itself), e.g. killed by the kernel's out-of-memory killer (SIGKILL)."""
     procs, end = pool.procs, time.time() + 2
-    while time.time() < end and all(p.exitcode in (None, -signal.SIGTERM) for p in procs):
-        time.sleep(0.05)                        # the pool's own thread may be reaping it
+    # The pool's own thread may be reaping it: wait until one has ended otherwise than by
+    # the pool's SIGTERM, or every one has ended (then a SIGTERM from outside is the cause).
+    while (time.time() < end and all(p.exitcode in (None, -signal.SIGTERM) for p in procs)
+           and any(p.exitcode is None for p in procs)):
+        time.sleep(0.05)
     dead = [p for p in procs if p.exitcode not in (None, -signal.SIGTERM)] or \
            [p for p in procs if p.exitcode is not None]
     who, how = "", ""
