@@ -25,6 +25,7 @@ import sys
 
 import numpy as np
 
+from machinery import console
 from names import METHOD_NAMES, PAPER, ROBOTS, case_name
 from reproduce import resultset, stats, tables
 from reproduce.resultset import Refused
@@ -229,11 +230,15 @@ def parse(argv=None):
 
 
 def main(argv=None):
+    return console.run(command, argv, PROG)
+
+
+def command(argv):
     args = parse(argv)
     try:
         print(judge(*args))
     except Refused as exc:
-        print(f"{PROG}: refused: {exc}", file=sys.stderr)
+        console.say(PROG, f"refused: {exc}")
         return 2
     return 0
 

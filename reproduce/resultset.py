@@ -133,3 +133,9 @@ def runtime(root):
                               f"({'; '.join(results.comparable(first[0], r))}): Table V compares like with like")
             secs.setdefault(int(name[len("workers"):]), {})[r["metric"]] = r["seconds"]
     return secs
+
+
+if __name__ == "__main__":
+    from machinery import console
+    console.library("reproduce.resultset", "its result sets are read by python -m reproduce.tables, "
+                    "python -m reproduce.claims and the other commands")

@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+from machinery import console
 from names import METRICS, METHOD_NAMES, PAPER, case_name
 from reproduce import resultset, stats
 
@@ -31,8 +32,11 @@ def selection_table(tag, directory):
         raise resultset.Refused(f"{directory}: no results files of seed 0")
     gens = sorted({len(r["returns"]) for r in rs})
     by = {m: dict(zip(*stats.by_change(rs, m))) for m in METRICS}
-    common = sorted(set.intersection(*(set(v) for v in by.values() if v)))
     picker, k = PICK[tag]
+    if not by[picker]:
+        raise resultset.Refused(f"{directory}: no results files of {METHOD_NAMES[picker]} (seed 0), the method "
+                                f"that picks {case_name(tag)}'s changes")
+    common = sorted(set.intersection(*(set(v) for v in by.values() if v)))
     best = sorted(common, key=lambda c: -by[picker][c])[:k]
     lines = [f"### {case_name(tag)}: {directory} ({len(common)} changes x seed 0, "
              f"{'/'.join(map(str, gens))} generations)", "",
@@ -61,15 +65,21 @@ def selection_table(tag, directory):
 
 
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] in ("-h", "--help"):
+    return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
+
+
+def command(argv):
+    if argv and argv[0] in ("-h", "--help"):
         print(__doc__)
-        return 0 if argv else 2
+        return 0
+    if not argv:
+        console.say(PROG, f"error: give at least one TAG=DIR, TAG one of {', '.join(PICK)} (--help says more)")
+        return 2
     sets = []
     for a in argv:
         tag, eq, d = a.partition("=")
         if not eq or tag not in PICK or not d:
-            print(f"{PROG}: error: {a!r} is not TAG=DIR with TAG one of {', '.join(PICK)}", file=sys.stderr)
+            console.say(PROG, f"error: {a!r} is not TAG=DIR with TAG one of {', '.join(PICK)}")
             return 2
         sets.append((tag, d))
     try:
@@ -77,7 +87,7 @@ def main(argv=None):
         for tag, d in sets:
             out += selection_table(tag, d) + [""]
     except resultset.Refused as exc:
-        print(f"{PROG}: refused: {exc}", file=sys.stderr)
+        console.say(PROG, f"refused: {exc}")
         return 2
     print("\n".join(out).rstrip())
     return 0

@@ -220,3 +220,9 @@ def adaptation_metrics(results, methods):
         hit = np.flatnonzero(mean >= level)
         out[m] = (float(np.nanmean(c[:, 0])), int(hit[0]) + 1 if len(hit) else None, finals[m])
     return out
+
+
+if __name__ == "__main__":
+    from machinery import console
+    console.library("reproduce.stats", "its statistics are printed by python -m reproduce.tables and "
+                    "python -m reproduce.claims")

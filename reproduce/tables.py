@@ -35,8 +35,9 @@ import sys
 
 import numpy as np
 
-from machinery import results, store
+from machinery import config, console, results, store
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS, case_name
+from reproduce import resultset
 from reproduce.resultset import SHARED, Refused, case_key, load, load_with_paths, runtime
 from reproduce.stats import (adaptation_metrics, bootstrap_band, count_diverged, curves_of, escape_level, escapes,
                              first_above, mean_se, paired_difference, per_run, seeds_per_change, tau_against_paper,
@@ -85,12 +86,21 @@ def escape_note(results, case, metric):
     return f", {k}/{n} escaped"
 
 
+def nothing_in(directories, changes=None, seeds=None):
+    """Refused: nothing to show in `directories`, naming --changes/--seeds when they matched none of its files."""
+    found = sum(len(resultset.files(d)) for d in directories if os.path.isdir(d))
+    picked = " ".join([f"--changes {changes.start}-{changes.stop - 1}"] * bool(changes) + [f"--seeds {seeds}"] * bool(seeds))
+    if found and picked:
+        return Refused(f"none of the {found} files named as results in {', '.join(directories)} is of {picked}")
+    return Refused(f"no results files in {', '.join(directories)}")
+
+
 def markdown(directories, keep=None, changes=None, seeds=None):
     """One row per method, two columns (ours, the paper's) per case found in each
     directory: mean +- standard error over environment changes, "(R x S)"."""
     columns = [(d, load(d, keep, changes, seeds)) for d in directories]
     if not any(rs for _, rs in columns):
-        raise Refused(f"no results files in {', '.join(directories)}")
+        raise nothing_in(directories, changes, seeds)
     head, rule, rows = ["method"], ["---"], []
     for d, rs in columns:
         for case in sorted({case_key(r) for r in rs}):
@@ -156,7 +166,7 @@ def column_dirs(where, tags):
 VIEW_NAMES = {"ours": "", "paper": " as the paper aggregated"}
 
 
-def paper_table(n, where, keep=None, changes=None, seeds=None):
+def paper_table(n, where, keep=None, changes=None, seeds=None, empty=True):
     """Table n in the paper's layout from the protocol's results under `where` (a root or
     {tag: directory}, see column_dirs): per method and column our mean +- standard error
     over environment changes (each the mean of its seeds; "(R x S)" = changes x seeds),
@@ -164,12 +174,15 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
     ours and as the paper aggregated (stats.PAPER_VIEW) where that is another number
     (stats.views_of); then the adaptation metrics per
     column.  keep: {tag: keep(results file)} (see load), e.g. the protocol's own jobs
-    only; changes, seeds: as load's."""
+    only; changes, seeds: as load's; empty: a table without any results is shown (the
+    protocol's before its first job), else Refused."""
     columns, methods = TABLES[n]
     dirs = column_dirs(where, columns)
     keep = keep or {}
     results = {tag: load(dirs[tag], keep.get(tag), changes, seeds, tag) if os.path.isdir(dirs.get(tag, "")) else []
                for tag in columns}                  # a column the protocol has not run yet: empty
+    if not empty and not any(results.values()):
+        raise nothing_in([dirs[t] for t in columns if t in dirs], changes, seeds)
     head = ["method"] + [x for tag in columns for x in
                          [case_name(tag) + VIEW_NAMES[v] for v in views_of(tag, results[tag])] + ["paper"]]
     lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1)]
@@ -209,18 +222,22 @@ def paper_table(n, where, keep=None, changes=None, seeds=None):
     return "\n".join(lines)
 
 
-def paper_figure(n, where, path, keep=None, changes=None, seeds=None):
+def paper_figure(n, where, path, keep=None, changes=None, seeds=None, empty=True):
     """Fig. n: per panel, each method's mean return per generation over the environment
     changes with its 95% bootstrap band, in the method's fixed colour.  Returns the
-    number of panels drawn.  keep: as paper_table's."""
+    number of panels drawn.  keep, empty: as paper_table's."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     panels = FIGURES[n]
     dirs = column_dirs(where, [tag for tag, _ in panels])
+    found = {tag: load(dirs[tag], (keep or {}).get(tag), changes, seeds, tag) if os.path.isdir(dirs.get(tag, "")) else []
+             for tag in dict.fromkeys(tag for tag, _ in panels)}
+    if not empty and not any(found.values()):
+        raise nothing_in([dirs[t] for t in found if t in dirs], changes, seeds)
     fig, axes = plt.subplots(1, len(panels), figsize=(max(6.5, 5 * len(panels)), 3.8), squeeze=False)
     for ax, (tag, methods) in zip(axes[0], panels):
-        results = load(dirs[tag], (keep or {}).get(tag), changes, seeds, tag) if os.path.isdir(dirs.get(tag, "")) else []
+        results = found[tag]
         for m in methods:
             c = curves_of(results, m)
             if not len(c):
@@ -263,9 +280,9 @@ def runtime_table(root, methods=("ca", "n", "qu", "mix")):
 PROG = "python -m reproduce.tables"
 
 
-class _Parser(argparse.ArgumentParser):
+class _Parser(config.Parser):
     def error(self, message):                # one line and exit status 2, before any work
-        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        console.say(self.prog, f"error: {message}")
         sys.exit(2)
 
 
@@ -325,6 +342,10 @@ def tagged(p, args, allowed):
 
 
 def main(argv=None):
+    return console.run(command, argv, PROG)
+
+
+def command(argv):
     p = parser()
     a = p.parse_intermixed_args(argv)        # flags may come after the first directory
     if a.above is not None and not a.runs:
@@ -336,12 +357,13 @@ def main(argv=None):
     sel = dict(changes=a.changes, seeds=a.seeds)
     try:
         if a.table:
-            print(paper_table(a.table, tagged(p, a.args, TABLES[a.table][0]), **sel))
+            print(paper_table(a.table, tagged(p, a.args, TABLES[a.table][0]), empty=False, **sel))
         elif a.figure:
             if not a.args or not a.args[0].endswith(".png"):
                 p.error("--figure N needs OUT.png first, then TAG=DIR ...")
             tags = sorted({t for t, _ in FIGURES[a.figure]})
-            print(f"{paper_figure(a.figure, tagged(p, a.args[1:], tags), a.args[0], **sel)} panels saved to {a.args[0]}")
+            n = paper_figure(a.figure, tagged(p, a.args[1:], tags), a.args[0], empty=False, **sel)
+            print(f"{n} panels saved to {a.args[0]}")
         elif a.paired:
             print(paired(p, a.args, a.final, sel))
         else:
@@ -353,11 +375,11 @@ def main(argv=None):
             text = runs(a.args, a.above) if a.runs else markdown(a.args, **sel)
             print(text)
     except Refused as exc:
-        print(f"{p.prog}: refused: {exc}", file=sys.stderr)
+        console.say(p.prog, f"refused: {exc}")
         return 2
-    except BrokenPipeError:                  # e.g. ... | head: stop quietly, as cat would
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+    except store.WriteError as exc:          # --figure to a folder that is not there, a full disk, ...
+        console.say(p.prog, str(exc))
+        return 1
     return 0
 
 

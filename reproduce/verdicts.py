@@ -19,6 +19,7 @@ import os
 import subprocess
 import sys
 
+from machinery import console, store
 from names import METHOD_NAMES, case_name
 from reproduce import claims, resultset
 
@@ -52,24 +53,33 @@ def once(f):
     return functools.wraps(f)(lambda args: memo(tuple(args)))
 
 
+def at_root(f):
+    """f(args) run in ROOT (the sets' directories are relative to it, and so are the files
+    a warning names), a set it refuses named by its claims.py command."""
+    def run(args):
+        cwd = os.getcwd()
+        try:
+            os.chdir(ROOT)
+            return f(args)
+        except claims.Refused as exc:
+            raise claims.Refused(f"python -m reproduce.claims {' '.join(args)}: {exc}") from None
+        finally:
+            os.chdir(cwd)
+    return functools.wraps(f)(run)
+
+
 @once
+@at_root
 def collected(args):
     """claims.Claims of one set, or None when none of its directories exists yet."""
-    present = [a for a in args if "=" in a and os.path.isdir(os.path.join(ROOT, a.split("=", 1)[1]))]
+    present = [a for a in args if "=" in a and os.path.isdir(a.split("=", 1)[1])]
     if not any(a.split("=", 1)[0] != "table5" for a in present):
         return None
-    rest = [a for a in args if "=" not in a]
-    cwd = os.getcwd()
-    try:
-        os.chdir(ROOT)
-        return claims.collect(*claims.parse(rest + present))
-    except claims.Refused as exc:
-        raise SystemExit(f"python -m reproduce.claims {' '.join(args)}: refused: {exc}")
-    finally:
-        os.chdir(cwd)
+    return claims.collect(*claims.parse([a for a in args if "=" not in a] + present))
 
 
 @once
+@at_root
 def incomplete(args):
     """'' for a set that is complete, else a note naming what is missing: per column and
     method present, the (change, seed) runs of --changes x --seeds it lacks (a set in
@@ -80,9 +90,9 @@ def incomplete(args):
     seeds = int(args[args.index("--seeds") + 1])
     short = []
     for tag, d in (a.split("=", 1) for a in args if "=" in a and not a.startswith("table5=")):
-        if not os.path.isdir(os.path.join(ROOT, d)):
+        if not os.path.isdir(d):
             continue
-        rs = resultset.load(os.path.join(ROOT, d), changes=range(lo, hi + 1), seeds=seeds)
+        rs = resultset.load(d, changes=range(lo, hi + 1), seeds=seeds)
         for m in METHOD_NAMES:
             n = len({resultset.run_key(r) for r in rs if r["metric"] == m})
             if 0 < n < (hi - lo + 1) * seeds:
@@ -150,7 +160,7 @@ FILES = {"README.md": summary, "docs/report.md": block}
 def replaced(text, new):
     """`text` with its block between BEGIN and END replaced by `new` (which has the markers)."""
     if text.count(BEGIN) != 1 or text.count(END) != 1:
-        raise SystemExit(f"the file must hold each marker line once: {BEGIN} ... {END}")
+        raise claims.Refused(f"the file must hold each marker line once: {BEGIN} ... {END}")
     head, rest = text.split(BEGIN)
     return head + new + rest.split(END, 1)[1]
 
@@ -167,12 +177,37 @@ def uncommitted():
     return [f for f in p.stdout.splitlines() if f.endswith(".json")] if p.returncode == 0 else []
 
 
+PROG = "python -m reproduce.verdicts"
+
+
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
+    return console.run(cli, sys.argv[1:] if argv is None else argv, PROG)
+
+
+def cli(argv):
+    """The command line: a refused set, an unreadable or unwritable file is one line (exit
+    2, 2, 1); each warning about a file is said once, though several sets read it."""
+    if argv in (["-h"], ["--help"]):
+        print(__doc__)
+        return 0
     if argv not in ([], ["--write"], ["--check"]):
-        print(__doc__ if argv in (["-h"], ["--help"]) else "python -m reproduce.verdicts: error: "
-              "takes --write, --check or nothing", file=sys.stdout if argv in (["-h"], ["--help"]) else sys.stderr)
-        return 0 if argv in (["-h"], ["--help"]) else 2
+        console.say(PROG, "error: takes --write, --check or nothing")
+        return 2
+    try:
+        return compare(argv)
+    except claims.Refused as exc:
+        console.say(PROG, f"refused: {exc}")
+        return 2
+    except store.WriteError as exc:
+        console.say(PROG, str(exc))
+        return 1
+    except OSError as exc:
+        console.say(PROG, f"error: cannot read {exc.filename}: {exc.strerror or exc}")
+        return 2
+
+
+def compare(argv):
+    """Print the block, or compare (--check) or replace (--write) the files' blocks."""
     if not argv:
         print(block())
         return 0
@@ -185,8 +220,7 @@ def main(argv=None):
         if replaced(text, new) != text:
             stale.append(f)
             if argv == ["--write"]:
-                with open(path, "w") as fh:
-                    fh.write(replaced(text, new))
+                store.write_text(path, replaced(text, new))
     if argv == ["--check"] and stale:
         extra = uncommitted()
         if extra:       # --write here would put numbers no clone has into the docs
