@@ -22,7 +22,6 @@ Measured, per table and column:
 import argparse
 import functools
 import glob
-import json
 import os
 import re
 import sys
@@ -34,9 +33,8 @@ import numpy as np
 
 import envs_nav
 import nes
-from machinery import config
-from machinery import pool
-from reproduce import tables
+from machinery import config, console, pool, results
+from reproduce import resultset, tables
 
 
 def make_env_of(name):
@@ -186,42 +184,64 @@ ROOT = os.path.join("results", "protocol")
 JOB = re.compile(r"^(\S+Z )?\[\d+/\d+\] (\S+) env-seed (\d+) seed (\d+): .* \((\d+) s(?:, about \d+:\d\d left)?\)$")
 
 
-def stamp(line):
-    return datetime.strptime(line.split()[-1], "%Y-%m-%dT%H:%M:%SZ")     # the line's last word
+class Refused(Exception):
+    """A log or a set of results files that cannot be measured: the message names it."""
+
+
+def stamp(word, where):
+    """The time of a log line's stamp `word` (2026-12-14T00:10:00Z); Refused naming the
+    line `where` when it is none."""
+    try:
+        return datetime.strptime(word, "%Y-%m-%dT%H:%M:%SZ")
+    except ValueError:
+        raise Refused(f"{where}: {word!r} is no time stamp (YYYY-MM-DDTHH:MM:SSZ), which the protocol's "
+                      "'== ' lines end with") from None
 
 
 def from_log(path):
     """{column: {(run, seed): seconds}}, wall-clock seconds (from the log's own lines)."""
     jobs, wall, start, last = defaultdict(dict), 0.0, None, None
+    odd = results.not_regular(path)
+    if odd:
+        raise Refused(f"{path} {odd}, not a protocol log")
     mtime = datetime.fromtimestamp(os.path.getmtime(path), timezone.utc).replace(tzinfo=None)
-    for line in open(path):
+    try:
+        with open(path, errors="replace") as fh:
+            lines = fh.read().splitlines()
+    except OSError as exc:
+        raise Refused(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    for number, line in enumerate(lines, 1):
+        where = f"{path} line {number}"
         if line.startswith("== ") and "ended" not in line:     # a segment starts (== Table 4, == selection: ...)
             if start is not None and last is not None:
                 wall += (last - start).total_seconds()
-            start, last = stamp(line), None
+            start, last = stamp(line.split()[-1], where), None
         elif line.startswith("== "):
-            last = stamp(line)
+            last = stamp(line.split()[-1], where)
         else:
             m = JOB.match(line.strip())
             if m:
                 at, column, run, seed, secs = m.groups()
                 jobs[column.removeprefix("case")][(int(run), int(seed))] = int(secs)
                 # older lines carry no time: then the log's last write bounds the segment
-                last = datetime.strptime(at.strip(), "%Y-%m-%dT%H:%M:%SZ") if at else mtime
+                last = stamp(at.strip(), where) if at else mtime
     if start is not None and last is not None:
         wall += (last - start).total_seconds()
     return jobs, wall
 
 
 def adaptation_seconds(root, column):
-    total, n = 0.0, 0
-    for p in glob.glob(os.path.join(root, f"case{column}", "*.json")):
-        try:
-            total += json.load(open(p)).get("seconds") or 0.0
-            n += 1
-        except (OSError, ValueError):
-            pass
-    return total, n
+    """(the sum of the `seconds` of the results files of column `column`, their number):
+    one result set (resultset.load: a bad file named and skipped, files of other settings
+    refused), seconds that are missing counted as 0."""
+    folder = os.path.join(root, f"case{column}")
+    if not os.path.isdir(folder):
+        return 0.0, 0
+    try:
+        rs = resultset.load(folder)
+    except resultset.Refused as exc:
+        raise Refused(f"{exc} (the adaptation hours are of one set of settings)") from None
+    return sum(r.get("seconds") or 0.0 for r in rs), len(rs)
 
 
 def logs(root):
@@ -271,6 +291,8 @@ def parse(argv):
     if args.generations is not None:
         config.fail("--generations applies only with --estimate")
     args.root = ROOT if args.root is None else args.root
+    if os.path.lexists(args.root) and not os.path.isdir(args.root):
+        config.fail(f"--root {args.root}: is a file, not a directory")
     if not os.path.isdir(args.root):
         config.fail(f"--root {args.root}: no such directory")
     if not glob.glob(os.path.join(args.root, "table*.log")):
@@ -278,17 +300,29 @@ def parse(argv):
     return args
 
 
+PROG = "cost.py"
+
+
 def main(argv=None):
-    program = config.set_program("cost.py")
+    program = config.set_program(PROG)
     try:
-        args = parse(sys.argv[1:] if argv is None else argv)
-        if args.estimate:
-            estimate(args.generations)
-        else:
-            measured(args.root)
+        return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
     finally:
         config.set_program(program)
 
 
+def command(argv):
+    args = parse(argv)
+    try:
+        if args.estimate:
+            estimate(args.generations)
+        else:
+            measured(args.root)
+    except Refused as exc:
+        console.say(PROG, f"refused: {exc}")
+        return 2
+    return 0
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
