@@ -39,7 +39,7 @@ import zipfile
 
 import numpy as np
 
-from machinery import config
+from machinery import config, console
 from reproduce import escape_tables
 from machinery import experiment
 import nes
@@ -163,7 +163,8 @@ def cmd_cases(a):
                     continue
                 start = time.perf_counter()
                 out = adapt(cfg, ev, m, theta, b_star, cfg.task_list[1], (s, 1, 1), a.remedy)
-                save(path, dict(case=cfg.case, metric=m, remedy=a.remedy, seed=s, decay_n=cfg.decay_n,
+                save(path, dict(kind=escape_tables.KIND, case=cfg.case, metric=m, remedy=a.remedy, seed=s,
+                                decay_n=cfg.decay_n, horizon=cfg.horizon, generations=cfg.generations, pop=cfg.pop,
                                 average_return=float(np.mean(out["returns"])),
                                 seconds=time.perf_counter() - start, **out))
                 log(f"case {cfg.case} {m} seed {s}: {np.mean(out['returns']):.2f}")
@@ -304,21 +305,36 @@ def check(a):
                 fail(f"--theta {a.theta}: b_star has shape {b_star.shape}, not ({steps}, 2)")
 
 
+PROG = "escape.py"
+
+
 def main(argv=None):
-    program = config.set_program("escape.py")
+    program = config.set_program(PROG)
     try:
-        a = parse(sys.argv[1:] if argv is None else argv)
-        if a.command == "paired":                 # paired BASE DIR...
-            print(escape_tables.paired(a.dirs[0], a.dirs[1:]))
-            return 0
-        if a.command in ("summary", "mechanism"):
-            print(escape_tables.summary(a.dirs) if a.command == "summary" else
-                  "\n\n".join(escape_tables.mechanism(d) for d in a.dirs))
-            return 0
-        {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
-        return 0
+        return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
     finally:
         config.set_program(program)
+
+
+def command(argv):
+    """The command line: a file or set the tables refuse is one line (exit 2), a file that
+    cannot be written one line (exit 1)."""
+    a = parse(argv)
+    try:
+        if a.command == "paired":                 # paired BASE DIR...
+            print(escape_tables.paired(a.dirs[0], a.dirs[1:]))
+        elif a.command in ("summary", "mechanism"):
+            print(escape_tables.summary(a.dirs) if a.command == "summary" else
+                  "\n\n".join(escape_tables.mechanism(d) for d in a.dirs))
+        else:
+            {"draws": cmd_draws, "map": cmd_map, "trap": cmd_trap, "cases": cmd_cases, "probe": cmd_probe}[a.command](a)
+    except escape_tables.Refused as exc:
+        console.say(PROG, f"refused: {exc}")
+        return 2
+    except store.WriteError as exc:
+        console.say(PROG, str(exc))
+        return 1
+    return 0
 
 
 if __name__ == "__main__":

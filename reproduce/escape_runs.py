@@ -7,8 +7,6 @@
   one run    run_case2: one adaptation (remedies.adapt), saved as one JSON file (save);
   pictures   draw_map (escape_map.png), draw_freeze (freeze.png).
 """
-import glob
-import json
 import os
 import time
 
@@ -21,6 +19,7 @@ from machinery import pool
 from machinery import store
 from envs_nav import escape_level
 from names import METHOD_NAMES
+from reproduce import escape_tables
 from reproduce.remedies import adapt
 from reproduce.stats import first_above
 
@@ -130,9 +129,9 @@ def run_case2(path, cfg, evaluator, metric, theta, b_star, square, seed_key, rem
     out = adapt(cfg, evaluator, metric, theta, b_star, np.asarray(square, float), seed_key,
                 remedy, stop_on_escape=stop)
     is_trap = trapped(theta, square, cfg.horizon)
-    record = dict(case="2", metric=metric, remedy=remedy, square=list(map(float, square)),
+    record = dict(kind=escape_tables.KIND, case="2", metric=metric, remedy=remedy, square=list(map(float, square)),
                   seed_key=list(seed_key), decay_n=cfg.decay_n, generations=cfg.generations,
-                  horizon=cfg.horizon, escape_level=escape_level(cfg.horizon),
+                  horizon=cfg.horizon, pop=cfg.pop, escape_level=escape_level(cfg.horizon),
                   theta_star_trapped=bool(is_trap[0]), theta_star_freeze_step=is_trap[1],
                   seconds=time.perf_counter() - start, **meta, **out)
     if not out["stopped_early"]:
@@ -156,7 +155,7 @@ def draw_map(directory, theta, k, methods, horizon=100, fine=41):
     for ax, m in zip(axes[0], methods):
         rate, labels, remedies = np.full((k, k), np.nan), [], set()
         for i, j, sq in grid_squares(k):
-            rs = [json.load(open(p)) for p in glob.glob(os.path.join(directory, f"cell{i}_{j}_{m}_seed*.json"))]
+            rs = [r for r, _ in escape_tables.load(directory, f"cell{i}_{j}_{m}_seed*.json")]
             hits = [r["escape_generation"] is not None for r in rs]
             remedies |= {r.get("remedy", "none") for r in rs}
             if hits:
@@ -206,3 +205,8 @@ def draw_freeze(path, theta, marks, label, fine=81):
         store.save_figure(fig, path, dpi=110)
     finally:
         plt.close(fig)
+
+
+if __name__ == "__main__":
+    from machinery import console
+    console.library("reproduce.escape_runs", "its runs are made by python -m reproduce.escape draws, map and cases")

@@ -239,7 +239,7 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     assert len(cells) == 8 and (out / "escape_map.png").stat().st_size > 1000
     r = json.load(open(out / "cell1_0_n_seed0.json"))
     assert r["square"] == [0.1, -0.1] and len(r["returns"]) == 2 and r["theta"] == "theta.npz"
-    assert r["horizon"] == 20 and r["escape_level"] == -10.0
+    assert r["horizon"] == 20 and r["escape_level"] == -10.0 and r["kind"] == "escape" and r["pop"] == 16
     assert r["escape_generation"] == escape_runs.escape_generation(r["returns"], horizon=20)
     stamps = [os.path.getmtime(c) for c in cells]
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
@@ -262,15 +262,81 @@ def test_newref_weights_measure_novelty_from_the_new_reference():
     assert np.allclose(new, weights.novelty_weights(weights.novelty(b, b_new), 0.01))
 
 
+def _cases_run(folder, seed, avg, metric="n", **settings):
+    """A `cases` run's file as escape.py writes it (two generations of return `avg`)."""
+    os.makedirs(folder, exist_ok=True)
+    r = dict(kind="escape", case="1", metric=metric, remedy="none", seed=seed, decay_n=1 / 3, horizon=100,
+             generations=2, pop=16, average_return=avg, seconds=1.0, returns=[avg, avg],
+             escape_generation=None, stopped_early=False)
+    r.update(settings)
+    with open(os.path.join(folder, f"case{r['case']}_{metric}_seed{seed}.json"), "w") as fh:
+        json.dump(r, fh)
+
+
 def test_paired_compares_the_same_seeds(tmp_path):
     for name, avgs in [("base", [-10.0, -20.0, -30.0]), ("var", [-11.0, -20.0, -35.0])]:
-        (tmp_path / name).mkdir()
         for seed, avg in enumerate(avgs):
-            json.dump(dict(metric="n", seed=seed, average_return=avg),
-                      open(tmp_path / name / f"case1_n_seed{seed}.json", "w"))
+            _cases_run(tmp_path / name, seed, avg)
     line = escape_tables.paired(str(tmp_path / "base"), [str(tmp_path / "var")]).splitlines()[-1]
     # base -20 +- 5.77 (sd 10 / sqrt 3); differences -1, 0, -5: mean -2, se = sd(-1, 0, -5) / sqrt(3) = 1.53
     assert "| 3 | -20.00 +- 5.77 | -22.00 | -2.00 +- 1.53 | no |" in line
+
+
+def _refused(capsys, *argv):
+    """escape.main(argv)'s exit status 2 and its one line on stderr."""
+    assert escape.main(list(argv)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("escape.py: refused: ") and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("text, says", [('{"kind": "escape", "metric": "n", "ret', "cannot be read (JSONDecodeError"),
+                                        ("[1, 2, 3]", "it holds a JSON list, not an object"),
+                                        ("NaN", "NaN is not strict JSON")])
+def test_an_escape_file_that_is_no_escape_file_is_named_in_one_line(text, says, tmp_path, capsys):
+    _cases_run(tmp_path, 0, -10.0)
+    (tmp_path / "case1_n_seed1.json").write_text(text)
+    err = _refused(capsys, "summary", str(tmp_path))
+    assert f"{tmp_path / 'case1_n_seed1.json'}" in err and says in err, err
+
+
+def test_non_finite_numbers_fifos_and_run_py_files_are_refused_by_the_escape_tables(tmp_path, capsys):
+    _cases_run(tmp_path / "a", 0, -10.0)
+    with open(tmp_path / "a" / "case1_n_seed0.json") as fh:
+        text = fh.read().replace('"average_return": -10.0', '"average_return": NaN')
+    (tmp_path / "a" / "case1_n_seed0.json").write_text(text)
+    assert "NaN is not strict JSON" in _refused(capsys, "paired", str(tmp_path / "a"), str(tmp_path / "a"))
+    _cases_run(tmp_path / "b", 0, -10.0)
+    os.mkfifo(tmp_path / "b" / "case1_n_seed1.json")
+    assert f"{tmp_path / 'b' / 'case1_n_seed1.json'} is a FIFO" in _refused(capsys, "summary", str(tmp_path / "b"))
+    _cases_run(tmp_path / "c", 0, -10.0)
+    (tmp_path / "c" / "case1_n_change1_seed0.json").write_text(json.dumps(dict(case="1", metric="n", seed=0)))
+    err = _refused(capsys, "paired", str(tmp_path / "c"), str(tmp_path / "c"))
+    assert "case1_n_change1_seed0.json is not an escape results file (it is run.py's results file" in err, err
+
+
+def test_runs_of_another_horizon_length_or_population_are_not_paired_or_counted_together(tmp_path, capsys):
+    for seed in range(2):
+        _cases_run(tmp_path / "base", seed, -10.0)
+        _cases_run(tmp_path / "short", seed, -12.0, horizon=50)
+        _cases_run(tmp_path / "small", seed, -12.0, pop=4, decay_n=1 / 6)
+        _cases_run(tmp_path / "long", seed, -12.0, generations=3, returns=[-12.0] * 3)
+    for other, says in (("short", "horizon: 100 vs 50"), ("small", "pop: 16 vs 4"), ("long", "generations: 2 vs 3")):
+        for command in ("paired", "summary"):
+            err = _refused(capsys, command, str(tmp_path / "base"), str(tmp_path / other))
+            assert "are runs of other problems" in err and says in err, err
+    _cases_run(tmp_path / "base", 2, -10.0, horizon=50)           # one folder holding both
+    assert "horizon: 100 vs 50" in _refused(capsys, "summary", str(tmp_path / "base"))
+
+
+def test_the_committed_escape_files_stay_readable(capsys):
+    """Written before escape files carried their kind: read by their names and keys."""
+    d = os.path.join(ROOT, "results", "escape")
+    assert escape.main(["summary", f"{d}/draws/seed0/n", f"{d}/draws/seed0/n-newref", f"{d}/map/seed0"]) == 0
+    assert escape.main(["paired", f"{d}/case1/none", f"{d}/case1/window166"]) == 0
+    assert escape.main(["mechanism", f"{d}/rows/authors"]) == 0
+    out = capsys.readouterr().out
+    assert "| IW-IES-N | 10 | -23.86 +- 4.65 | -25.73 | -1.87 +- 0.66 | no |" in out, out
 
 
 # ---------------------------------------------------------------- arguments, before any work
