@@ -30,6 +30,7 @@ if __package__ in (None, ""):        # run as `python exercises/check.py N`: fin
     sys.path.insert(0, ROOT)
 
 from exercises.checker import box, guard, wire  # noqa: E402  (every checker loaded before any answer runs)
+from machinery import console  # noqa: E402
 from exercises.checker.common import Answer, Local, NotDone, Raised, Wrong, shown_path  # noqa: E402
 from exercises.checker.distances import check_1, check_5  # noqa: E402
 from exercises.checker.estimator import check_3  # noqa: E402
@@ -204,8 +205,17 @@ def terminate(signum, frame):
     raise Terminated()
 
 
+PROG = "python -m exercises.check"
+
+
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m exercises.check", description=__doc__,
+    """The command line, with console.run's standard output: a full one is one warning and
+    exit status 1, a closed pipe a quiet 141."""
+    return console.run(command, argv, PROG, "the verdicts are not all shown")
+
+
+def command(argv):
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("exercise", choices=[*map(str, CHECKS), "all"], help="1 to 7, or all")
     parser.add_argument("--timeout", type=float, default=TIMEOUT, metavar="SECONDS",

@@ -19,7 +19,7 @@ import traceback
 
 import numpy as np
 
-from machinery import config
+from machinery import config, console, preflight, store
 from names import METRIC_NAMES, METRICS
 from reproduce import pictures
 import weights
@@ -132,27 +132,38 @@ def main(argv=None, answers="exercises", program="python -m exercises.lab"):
     dict {n: module}); `program`: the name its messages speak with."""
     old = config.set_program(program)
     try:
-        args, rest = parse(argv, program)
-        run, n, case, attempt = LABS[args.lab]
-        cfg = config.parse_config(["--case", case, "--workers", "1", "--quiet", *rest])
-        if args.lab == "switch-off":
-            if "seed" in cfg.given and args.seeds is not None:
-                config.fail("switch-off: give --seed or --seeds, not both")
-            args.seeds = [cfg.seed] if "seed" in cfg.given else args.seeds or [0, 1, 2]
-            args.ks, args.metric = args.ks if args.ks is not None else [0, 10, 25, 50, 100, 200], args.metric or "mix"
-        args.metrics = args.metrics or ["ca", "n", "qu", "mix"]
-        try:
-            ans = answer(answers, n)
-            attempt(ans, cfg)
-            run(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
-        except NotImplementedError as exc:
-            frames = traceback.extract_tb(exc.__traceback__)
-            print(f"{program}: exercise {n} NOT DONE YET: {frames[-1].name} still raises NotImplementedError "
-                  f"(python -m exercises.check {n} says what is left)", file=sys.stderr)
-            return 1
-        return 0
+        return console.run(lambda a: lab(a, answers, program), argv, program, "the maps are saved as usual")
     finally:
         config.set_program(old)
+
+
+def lab(argv, answers, program):
+    """One lab, run: run.py's flags that do not apply to it (pictures.NOT_HERE, and --case:
+    each lab has its own) refused in one line, exit 2; a stub answer exit 1."""
+    args, rest = parse(argv, program)
+    run, n, case, attempt = LABS[args.lab]
+    fields = pictures.run_config(rest, program, {"case": f"{args.lab} runs case {case}"})
+    cfg = config.make(**{"case": case, "workers": 1, "quiet": True, **fields})
+    if args.lab == "switch-off":
+        if "seed" in cfg.given and args.seeds is not None:
+            config.fail("switch-off: give --seed or --seeds, not both")
+        args.seeds = [cfg.seed] if "seed" in cfg.given else args.seeds or [0, 1, 2]
+        args.ks, args.metric = args.ks if args.ks is not None else [0, 10, 25, 50, 100, 200], args.metric or "mix"
+    args.metrics = args.metrics or ["ca", "n", "qu", "mix"]
+    preflight.writable("--save", args.save)          # before any work, creating nothing
+    try:
+        ans = answer(answers, n)
+        attempt(ans, cfg)
+        run(ans, cfg, args, pictures.snapshot_generations(cfg.generations))
+    except store.WriteError as exc:
+        console.say(program, str(exc))
+        return 1
+    except NotImplementedError as exc:
+        frames = traceback.extract_tb(exc.__traceback__)
+        console.say(program, f"exercise {n} NOT DONE YET: {frames[-1].name} still raises NotImplementedError "
+                    f"(python -m exercises.check {n} says what is left)")
+        return 1
+    return 0
 
 
 if __name__ == "__main__":

@@ -13,7 +13,8 @@ metric, with nes.evolve's hook recording each generation.  Saves, per run:
   telemetry  per generation: the effective sample size (sum w)^2 / sum w^2, the largest
              weight, the inverse temperature(s) 1/rho, and the cosine between the
              weighted gradient (13) and the unweighted one (8), with a JSON of the numbers.
-Every other flag is run.py's (--seed, --generations, --horizon, ...).
+Every other flag is run.py's (--seed, --generations, --horizon, ...); those of the protocol, of
+the baselines and of a run's methods (--metric, --changes, --resume, ...) do not apply.
 """
 import argparse
 import os
@@ -22,9 +23,11 @@ import sys
 import numpy as np
 
 from machinery import config
+from machinery import console
 from machinery import experiment
 import nes
 from machinery import pool
+from machinery import preflight
 from machinery import store
 import weights
 from names import METRIC_NAMES as LABELS, ROBOTS, case_name
@@ -100,7 +103,7 @@ def observe(cfg, metrics, snapshots=(), make_env=None, make_weight_fn=weights.ma
 
     Returns dict(tasks, theta_star, b_star, runs={metric: adapt's dict})."""
     log = log or (lambda msg: None)
-    make_env = make_env or experiment.env_factory(cfg.case, cfg.horizon, cfg.goal_velocities)
+    make_env = make_env or experiment.env_factory(cfg.case, cfg.horizon, cfg.goal_velocities, cfg.puddle_rule)
     cfg.task_list = experiment.draw_tasks(cfg, make_env())[:2]   # M_1 and M_2, as experiment.run draws them
     res = dict(tasks=cfg.task_list, runs={})
     with pool.Evaluator(make_env, cfg.workers, cfg.start_method) as evaluator:
@@ -310,9 +313,34 @@ def make_pictures(cfg, metrics, save_dir, snapshots=None, population_generations
     return saved
 
 
+PROG = "python -m reproduce.pictures"
+# run.py's flags that a picture run does not use (one change of IW-IES from theta*, on an
+# mp pool or none; the metrics are --metrics): refused, one line, before any work.
+NOT_HERE = ("metric", "compare", "baseline", "universal_seed", "universal_generations", "train_velocities",
+            "changes", "pool", "runs", "seeds", "table", "figure", "quick", "resume", "on_stale")
+
+
+def run_config(rest, program=PROG, fixed=None):
+    """The fields of run.py's flags `rest` for a picture run: NOT_HERE flags (and those of
+    `fixed`, {name: why}, which the caller sets itself) refused in one line, exit 2."""
+    fields = config.fields_of(rest)
+    for name, why in {**dict.fromkeys(NOT_HERE), **(fixed or {})}.items():
+        if name in fields:
+            config.fail(f"{config.flag(name)} does not apply to {program}" + (f" ({why})" if why else ""))
+    return fields
+
+
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, add_help=False, allow_abbrev=False,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    old = config.set_program(PROG)
+    try:
+        return console.run(command, argv, PROG, "the pictures are saved as usual")
+    finally:
+        config.set_program(old)
+
+
+def command(argv):
+    parser = config.Parser(prog=PROG, description=__doc__, add_help=False, allow_abbrev=False,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--metrics", nargs="+", default=["n", "qu", "mix"], choices=list(PICTURED))
     parser.add_argument("--save", default=os.path.join("runs", "pictures"), help="PNG directory")
     parser.add_argument("--snapshots", nargs="+", type=int, help="generations on the maps")
@@ -322,10 +350,15 @@ def main(argv=None):
     if "-h" in rest or "--help" in rest:
         parser.print_help()
         print("\nrun.py's flags:")
-    cfg = config.make(**config.fields_of(rest))
+    cfg = config.make(**run_config(rest))
+    for name, folder in (("--save", args.save), ("--cache" if cfg.cache else "--out", experiment.cache_dir(cfg))):
+        preflight.writable(name, folder)              # before any work, creating nothing
     log = (lambda *a: None) if cfg.quiet else (lambda msg: print(msg, flush=True))
-    saved = make_pictures(cfg, args.metrics, args.save, args.snapshots,
-                          args.population_generations, log)
+    try:
+        saved = make_pictures(cfg, args.metrics, args.save, args.snapshots, args.population_generations, log)
+    except store.WriteError as exc:
+        console.say(PROG, str(exc))
+        return 1
     print("saved:", *saved, sep="\n  ")
     return 0
 

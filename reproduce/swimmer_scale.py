@@ -20,7 +20,7 @@ import numpy as np
 
 import envs_mujoco
 import nes
-from machinery import config
+from machinery import config, console
 from machinery.experiment import pretrained
 from machinery.pool import Evaluator
 
@@ -54,13 +54,21 @@ def with_floor_contacts(xml):
         text.replace('conaffinity="0" condim="1" contype="0"', 'conaffinity="1" condim="1" contype="1"'))
 
 
-def main():
-    if {"-h", "--help"} & set(sys.argv[1:]):
-        return print(__doc__)
-    if set(sys.argv[1:]) - {"--floor-contacts"}:
-        print("python -m reproduce.swimmer_scale: error: the only flag is --floor-contacts", file=sys.stderr)
-        sys.exit(2)
-    if "--floor-contacts" in sys.argv:
+PROG = "python -m reproduce.swimmer_scale"
+
+
+def main(argv=None):
+    return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
+
+
+def command(argv):
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
+    if set(argv) - {"--floor-contacts"}:
+        console.say(PROG, "error: the only flag is --floor-contacts")
+        return 2
+    if "--floor-contacts" in argv:
         envs_mujoco.load_model = with_floor_contacts
         print("=== the swimmer's capsules collide with the floor")
     env = envs_mujoco.make("swimmer", H, "authors")
@@ -84,6 +92,7 @@ def main():
                     [episode(env, nes.mlp_policy(theta, env), s) for s in range(10)])
     print("The paper's averages over 200 generations at v_g 0.38-0.42 imply a mean |v_x - v_g| of "
           "(1 - R/H)/2: FS -17.5 -> 0.59, CA 15.4 -> 0.42, IW-IES-Mix 21.8 -> 0.39.")
+    return 0
 
 
 def env_factory(cfg):
@@ -92,4 +101,4 @@ def env_factory(cfg):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

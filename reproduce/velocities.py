@@ -25,6 +25,7 @@ import sys
 
 import numpy as np
 
+from machinery import console
 from reproduce import resultset, stats
 from names import BASELINES, METHOD_NAMES, METRICS, PAPER, ROBOTS
 
@@ -112,15 +113,32 @@ def robot_report(robot, runs):
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    if {"-h", "--help"} & set(sys.argv[1:]):
-        sys.exit(print(__doc__))
-    if not all(r.isdigit() for r in sys.argv[1:]):
-        print("python -m reproduce.velocities: error: the arguments are run numbers (0 1 2 ...)", file=sys.stderr)
-        sys.exit(2)
-    runs = [int(r) for r in sys.argv[1:]] or [0, 1, 2]
+PROG = "python -m reproduce.velocities"
+
+
+def main(argv=None):
+    return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
+
+
+def command(argv):
+    if {"-h", "--help"} & set(argv):
+        print(__doc__)
+        return 0
+    if not all(r.isdigit() for r in argv):
+        console.say(PROG, "error: the arguments are run numbers (0 1 2 ...)")
+        return 2
+    try:
+        report(argv)
+    except resultset.Refused as exc:
+        console.say(PROG, f"refused: {exc}")
+        return 2
+    return 0
+
+
+def report(argv):
+    runs = [int(r) for r in argv] or [0, 1, 2]
     print("# The robots' goal velocities: uniform draws against the authors' task files\n")
-    print("`python -m reproduce.velocities" + (" " + " ".join(sys.argv[1:]) if sys.argv[1:] else "")
+    print("`python -m reproduce.velocities" + (" " + " ".join(argv) if argv else "")
           + "`: a cell is the mean +- standard error over the runs (changes) it has (n).\n")
     print("\n\n".join(robot_report(robot, runs) for robot in ROBOTS))
     print("\n## Table VII, every run of the protocol (the authors' velocities)\n")
@@ -131,3 +149,7 @@ if __name__ == "__main__":
             print(f"- {robot}: {ranking({m: np.mean(v) for m, v in all_runs.items()})}; Kendall's tau against "
                   f"the paper {tau:+.2f} (95% bootstrap over the {len(next(iter(all_runs.values())))} runs "
                   f"[{lo:+.2f}, {hi:+.2f}], {k} methods)")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -12,12 +12,20 @@ import sys
 import tempfile
 
 from exercises import check
+from machinery import console
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
+PROG = "python -m solutions.check"
+
+
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m solutions.check", description=__doc__,
+    return console.run(command, argv, PROG, "the verdicts are not all shown")
+
+
+def command(argv):
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("exercises", nargs="*", type=int, metavar="N",
                         help="exercises to check, 1 to 7 (default: all)")

@@ -187,3 +187,43 @@ def test_robot_pictures(tmp_path):
     np.testing.assert_allclose(vt, 0.8 * t)
     np.testing.assert_allclose(np.diff(t), env.dt)
     pictures._plt().close("all")
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--table", "4"], "--table does not apply to python -m reproduce.pictures"),
+    (["--metric", "qu"], "--metric does not apply"),
+    (["--changes", "3"], "--changes does not apply"),
+    (["--resume"], "--resume does not apply"),
+    (["--baseline", "robust"], "--baseline does not apply"),
+    (["--pop", "3"], "--pop must be even (antithetic pairs), got 3"),
+    (["--lr", "-inf"], "--lr must be a positive number, got -inf"),
+    (["--metrics", "fs"], "invalid choice: 'fs'"),
+])
+def test_pictures_speak_as_themselves_and_refuse_flags_that_do_not_apply(args, says, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(pictures, "observe", lambda *a, **kw: pytest.fail("a run started"))
+    with pytest.raises(SystemExit) as stop:
+        pictures.main([*args, "--out", str(tmp_path), "--save", str(tmp_path / "pics")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1, err
+    assert err.startswith("python -m reproduce.pictures: error: ") and says in err, err
+
+
+def test_an_unwritable_save_is_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(pictures, "observe", lambda *a, **kw: pytest.fail("a run started"))
+    (tmp_path / "file").write_text("")
+    with pytest.raises(SystemExit) as stop:
+        pictures.main(["--out", str(tmp_path), "--save", str(tmp_path / "file" / "pics")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1, err
+    assert f"--save {tmp_path / 'file' / 'pics'}: cannot write there ({tmp_path / 'file'} is a file" in err, err
+    assert sorted(os.listdir(tmp_path)) == ["file"]                  # nothing made
+
+
+def test_a_full_standard_output_is_one_warning_after_the_pictures_are_saved(tmp_path):
+    with open("/dev/full", "w") as full:
+        p = subprocess.run([sys.executable, "-m", "reproduce.pictures", "--case", "1", *TINY, "--metrics", "n",
+                            "--out", str(tmp_path), "--save", str(tmp_path / "pics")],
+                           cwd=ROOT, stdout=full, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert p.returncode == 1 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.startswith("python -m reproduce.pictures: warning: cannot write to standard output")
+    assert (tmp_path / "pics" / "case1_telemetry_seed0.png").exists()
