@@ -165,7 +165,14 @@ def robots(names, workers, generations, rounds):
 
 
 def main(argv=None):
-    config.set_program("python -m reproduce.speed.limit")
+    old = config.set_program("python -m reproduce.speed.limit")
+    try:
+        return command(argv)
+    finally:
+        config.set_program(old)
+
+
+def command(argv):
     p = config.Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cases", nargs="*", type=int, default=[1, 2], choices=[1, 2])
     p.add_argument("--robots", nargs="*", default=None, choices=["swimmer", "hopper", "halfcheetah"],
