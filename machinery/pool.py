@@ -182,6 +182,11 @@ def died(pool):
     while (time.time() < end and all(p.exitcode in (None, -signal.SIGTERM) for p in procs)
            and any(p.exitcode is None for p in procs)):
         time.sleep(0.05)
+    # The pool's thread then closes its pipes; stop's shutdown must not write to one as it
+    # closes (Python 3.11's ProcessPoolExecutor races there: "Bad file descriptor").
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(max(0.0, end - time.time()))
     dead = [p for p in procs if p.exitcode not in (None, -signal.SIGTERM)] or \
            [p for p in procs if p.exitcode is not None]
     who, how = "", ""

@@ -89,7 +89,8 @@ def escape_note(results, case, metric):
 def nothing_in(directories, changes=None, seeds=None):
     """Refused: nothing to show in `directories`, naming --changes/--seeds when they matched none of its files."""
     found = sum(len(resultset.files(d)) for d in directories if os.path.isdir(d))
-    picked = " ".join([f"--changes {changes.start}-{changes.stop - 1}"] * bool(changes) + [f"--seeds {seeds}"] * bool(seeds))
+    picked = " ".join(([f"--changes {changes.start}-{changes.stop - 1}"] if changes else [])
+                      + ([f"--seeds {seeds}"] if seeds else []))
     if found and picked:
         return Refused(f"none of the {found} files named as results in {', '.join(directories)} is of {picked}")
     return Refused(f"no results files in {', '.join(directories)}")
@@ -231,8 +232,8 @@ def paper_figure(n, where, path, keep=None, changes=None, seeds=None, empty=True
     import matplotlib.pyplot as plt
     panels = FIGURES[n]
     dirs = column_dirs(where, [tag for tag, _ in panels])
-    found = {tag: load(dirs[tag], (keep or {}).get(tag), changes, seeds, tag) if os.path.isdir(dirs.get(tag, "")) else []
-             for tag in dict.fromkeys(tag for tag, _ in panels)}
+    found = {tag: load(dirs[tag], (keep or {}).get(tag), changes, seeds, tag)
+             if os.path.isdir(dirs.get(tag, "")) else [] for tag in dict.fromkeys(tag for tag, _ in panels)}
     if not empty and not any(found.values()):
         raise nothing_in([dirs[t] for t in found if t in dirs], changes, seeds)
     fig, axes = plt.subplots(1, len(panels), figsize=(max(6.5, 5 * len(panels)), 3.8), squeeze=False)

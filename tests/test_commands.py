@@ -12,7 +12,7 @@ import pytest
 
 import run
 from machinery import config, lock, results, store
-from reproduce import claims, protocol, resultset, selection, tables, verdicts
+from reproduce import claims, protocol, selection, tables, verdicts
 from test_tables import _result
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -190,14 +190,15 @@ def test_a_figure_that_cannot_be_written_is_one_line_and_exit_1(tmp_path, capsys
                                       "No such file or directory")
 
 
-@pytest.mark.parametrize("seconds, says", [(None, "its seconds (None) are no time"), (0, "its seconds (0) are no time")])
+@pytest.mark.parametrize("seconds, says", [(None, "its seconds (None) are no time"),
+                                           (0, "its seconds (0) are no time")])
 def test_table_5_timings_that_are_no_time_are_one_line(seconds, says, tmp_path, capsys):
     d = a_set(tmp_path / "case1")
     for w in (1, 2):
         (tmp_path / "t5" / f"workers{w}").mkdir(parents=True)
         _result(tmp_path / "t5" / f"workers{w}", "ca", 0, 0, [-1.0, -2.0])
     (tmp_path / "t5" / "workers_old").mkdir()
-    (tmp_path / "t5" / "workers_old" / "case1_ca_change1_seed0.json").write_text("{}")   # not a worker count: left alone
+    (tmp_path / "t5" / "workers_old" / "case1_ca_change1_seed0.json").write_text("{}")   # no worker count: ignored
     assert claims.main([f"1={d}", f"table5={tmp_path / 't5'}"]) == 0
     assert "Table V" in capsys.readouterr().out
     path = tmp_path / "t5" / "workers2" / "case1_ca_change1_seed0.json"
@@ -228,8 +229,9 @@ def _verdicts_root(tmp_path, monkeypatch, folder):
     for name in ("README.md", "docs/report.md"):
         (tmp_path / name).write_text(f"text\n{verdicts.BEGIN}\nold\n{verdicts.END}\n")
     monkeypatch.setattr(verdicts, "ROOT", str(tmp_path))
-    monkeypatch.setattr(verdicts, "SETS", [("one", "navigation", "one", ["--changes", "0-1", "--seeds", "1", f"1={folder}"]),
-                                           ("two", "navigation", "two", ["--changes", "2-2", "--seeds", "1", f"1={folder}"])])
+    monkeypatch.setattr(verdicts, "SETS", [
+        ("one", "navigation", "one", ["--changes", "0-1", "--seeds", "1", f"1={folder}"]),
+        ("two", "navigation", "two", ["--changes", "2-2", "--seeds", "1", f"1={folder}"])])
 
 
 def test_verdicts_name_a_bad_file_once_and_refuse_a_mixed_set_in_one_line(tmp_path, monkeypatch, capsys):
@@ -265,18 +267,18 @@ def test_verdicts_interrupted_is_one_line_and_exit_130(monkeypatch, capsys):
 
 
 # ---------------------------------------------------------------- the labs
-@pytest.mark.parametrize("args, says", [(["uwall", "--table", "4"], "--table does not apply to python -m exercises.lab"),
-                                        (["switch-off", "--case", "2"], "--case does not apply to python -m exercises.lab "
-                                                                        "(switch-off runs case 1)"),
-                                        (["final-position", "--changes", "2"], "--changes does not apply"),
-                                        (["uwall", "--save", "{file}/maps"], "--save {file}/maps: cannot write there")])
+@pytest.mark.parametrize("args, says", [
+    (["uwall", "--table", "4"], "--table does not apply to python -m exercises.lab"),
+    (["switch-off", "--case", "2"], "--case does not apply to python -m exercises.lab (switch-off runs case 1)"),
+    (["final-position", "--changes", "2"], "--changes does not apply"),
+    (["uwall", "--save", "{file}/maps"], "--save {file}/maps: cannot write there")])
 def test_labs_refuse_flags_that_do_not_apply_before_anything_runs(args, says, tmp_path, capsys):
     from exercises import lab
     (tmp_path / "file").write_text("")
     with pytest.raises(SystemExit) as stop:
         lab.main([*(a.format(file=tmp_path / "file") for a in args), "--out", str(tmp_path)], answers={})
-    err = capsys.readouterr().err
-    assert stop.value.code == 2 and says.format(file=tmp_path / "file") in one_line(err, "python -m exercises.lab: error: ")
+    err = one_line(capsys.readouterr().err, "python -m exercises.lab: error: ")
+    assert stop.value.code == 2 and says.format(file=tmp_path / "file") in err, err
 
 
 def test_console_run_turns_each_end_into_its_status(capsys):
