@@ -12,7 +12,7 @@ import pytest
 
 import run
 from machinery import config, lock, results, store
-from reproduce.reading import claims, selection, tables, verdicts
+from reproduce.reading import claims, selection, summary, tables, verdicts
 from reproduce import protocol
 from test_tables import _result
 
@@ -81,11 +81,11 @@ def test_the_summary_says_when_the_run_has_other_settings_than_the_numbers_besid
             cfg = config.make(case="1", metric="ca", seed=r + 1000 * s, env_seed=r)
             results.write(results.path(str(root / "case1"), "1", "ca", 1, cfg.seed),
                           results.record(cfg, "ca", 1, [[0.0, 0.0], [0.1, 0.1]], [-20.0 - r] * 200, 1.0, {}, {}))
-    monkeypatch.setattr(run, "PROTOCOL", str(root))
-    run.print_table(config.make(case="1", metric="ca"), {"ca": [-21.0]})
+    monkeypatch.setattr(summary, "PROTOCOL", str(root))
+    summary.print_table(config.make(case="1", metric="ca"), {"ca": [-21.0]})
     out = capsys.readouterr().out
     assert "Our protocol on the same case" in out and "CA -24.50 +- 0.96" in out and "other settings" not in out, out
-    run.print_table(config.make(case="1", metric="ca", horizon=50, pop=4), {"ca": [-21.0]})
+    summary.print_table(config.make(case="1", metric="ca", horizon=50, pop=4), {"ca": [-21.0]})
     out = capsys.readouterr().out
     assert "(paper: the paper's numbers, at other settings than this run's: horizon: 100 vs 50; pop: 16 vs 4)" in out
     assert "CA -24.50 +- 0.96 (other settings than this run's: horizon: 100 vs 50; pop: 16 vs 4)" in out, out
