@@ -32,12 +32,12 @@ SETS = [
     ("Development set: changes 0-9 x 3 seeds (defaults and remedies were chosen on these runs)",
      "navigation", "development (0-9 x 3)",
      ["--changes", "0-9", "--seeds", "3", *NAV, f"1-disc={P}/case1-disc", f"table5={P}/table5"]),
-    ("Held-out set: changes 10-19 x 3 seeds (no default was chosen on them)",
+    ("Held-out set: changes 10-19 x 3 seeds (no default was chosen on them before they ran; what was read after: docs/report.md, The held-out set)",
      "navigation", "held-out (10-19 x 3)", ["--changes", "10-19", "--seeds", "3", *NAV]),
     ("The robots at the paper's velocities: changes 0-9 x 3 seeds (Table VII's set)",
-     "robots", "paper's velocities (0-9 x 3)", ["--changes", "0-9", "--seeds", "3", *ROBOTS]),
+     "robots", "paper's velocities (0-9 x 3, development)", ["--changes", "0-9", "--seeds", "3", *ROBOTS]),
     ("The robots at the authors' velocity distribution: changes 0-9 x 1 seed (the earlier set)",
-     "robots", "authors' distribution (0-9 x 1)", [f"{r}={A}/case{r}" for r in ("swimmer", "hopper", "halfcheetah")]),
+     "robots", "authors' distribution (0-9 x 1, development)", [f"{r}={A}/case{r}" for r in ("swimmer", "hopper", "halfcheetah")]),
 ]
 GROUPS = {"navigation": "Navigation: Cases I-III, Table III's discrepancy study, Table V",
           "robots": "The robots: Table VII"}
@@ -116,8 +116,9 @@ def command(args):
 
 
 def block():
-    """The whole generated block of docs/report.md, markers included."""
-    parts = [BEGIN]
+    """The whole generated block of docs/report.md, markers included: the verdict tables
+    (table), then every line of each set's claims."""
+    parts = [BEGIN, "", table()]
     for title, _, _, args in SETS:
         note = incomplete(args)
         parts += ["", f"**{title}**: {command(args)}" + (f" ({note})" if note else ""), "", claims_of(args)]
@@ -125,13 +126,30 @@ def block():
 
 
 def summary():
-    """README.md's block, markers included: per group of SETS a table, a row per claim
-    (then per column of cells, how many agree with the paper's), a column per set."""
-    parts = [BEGIN, "", "Each cell: the verdict, and the comparison that decides it (a difference over "
+    """README.md's block, markers included: per set one line, how many claims each verdict
+    and how many cells agree with the paper's; the tables are docs/report.md's (table)."""
+    parts = [BEGIN, ""]
+    for _, group, column, args in SETS:
+        c = collected(args)
+        if not c:
+            parts.append(f"- {GROUPS[group].split(':')[0]}, {column}: {NOT_RUN}")
+            continue
+        counts = [sum(claims.VERDICT[v] == word for _, v, _ in c.entries) for word in ("HELD", "NOT HELD", "UNDECIDED")]
+        agree = sum(len(a) for _, a, _ in c.cells)
+        total = sum(len(a) + len(d) for _, a, d in c.cells)
+        parts.append(f"- {GROUPS[group].split(':')[0]}, {column}: {counts[0]} HELD, {counts[1]} NOT HELD, "
+                     f"{counts[2]} UNDECIDED of {len(c.entries)} claims; {agree} of {total} cells agree with the paper's")
+    parts += ["", "Each claim, its verdict and the comparison that decides it: "
+              "[docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
+    return "\n".join(parts + ["", END])
+
+
+def table():
+    """Per group of SETS a table, a row per claim (then per column of cells, how many agree
+    with the paper's), a column per set."""
+    parts = ["Each cell: the verdict, and the comparison that decides it (a difference over "
              "changes +- its standard error, over changes x seeds; of a claim made of several, the one "
-             "nearest to failing). "
-             "Every line in full, each set's `python -m reproduce.reading.claims` command, and every cell against the "
-             "paper's: [docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
+             "nearest to failing)."]
     for group, heading in GROUPS.items():
         sets = [(column, args, collected(args)) for _, g, column, args in SETS if g == group]
         rows, cells = {}, {}
@@ -151,7 +169,7 @@ def summary():
         if not rows and not cells:
             parts.append("| (no results yet) |" + f" {NOT_RUN} |" * len(sets))
         parts += [f"\n{column}: {note}" for column, args, _ in sets if (note := incomplete(args))]
-    return "\n".join(parts + ["", END])
+    return "\n".join(parts)
 
 
 FILES = {"README.md": summary, "docs/report.md": block}
