@@ -139,6 +139,17 @@ def warnings_once():
         store.warn = warn
 
 
+def command(main, argv, program):
+    """run(main, argv, program) for a command whose errors config.fail reports: they speak
+    as `program` meanwhile (config.set_program), and as before after."""
+    from machinery import config
+    old = config.set_program(program)
+    try:
+        return run(main, sys.argv[1:] if argv is None else argv, program)
+    finally:
+        config.set_program(old)
+
+
 def run(main, argv=None, program="run.py", then=GOING_ON, once=True):
     """main(argv) with a Console on standard output; returns the exit status (see the
     module docstring).  A main may return a status or raise SystemExit (argparse and

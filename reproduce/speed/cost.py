@@ -304,11 +304,7 @@ PROG = "cost.py"
 
 
 def main(argv=None):
-    program = config.set_program(PROG)
-    try:
-        return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
-    finally:
-        config.set_program(program)
+    return console.command(command, argv, PROG)
 
 
 def command(argv):

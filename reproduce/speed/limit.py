@@ -26,7 +26,7 @@ import numpy as np
 
 import envs_nav
 import nes
-from machinery import config
+from machinery import config, console
 from reproduce.speed.benchmark import GenerationTimer, Mix, interleaved
 import weights
 
@@ -96,6 +96,17 @@ def mix_weights(case):
     return weights.make_weight_fn("mix", b, Mix)
 
 
+def medians(make_env, task, theta, workers, generations, rounds, bare, weight_fn=None):
+    """([median s per generation at each worker count], median s of `bare`), interleaved."""
+    timers = [GenerationTimer(make_env, task, theta, w, generations, weight_fn) for w in workers]
+    try:
+        rows = interleaved([*timers, bare], rounds)
+    finally:
+        for t in timers:
+            t.close()
+    return [float(np.median([s for s, _ in row])) for row in rows[:-1]], float(np.median([s for s, _ in rows[-1]]))
+
+
 def navigation(cases, workers, generations, rounds):
     print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'arithmetic':>10} {'ratio':>6}   "
           f"(medians of {rounds} interleaved rounds, {generations} generations each)")
@@ -103,16 +114,9 @@ def navigation(cases, workers, generations, rounds):
         env = envs_nav.make(case)
         rng = np.random.default_rng(0)
         task, theta = env.sample_task(rng), nes.init_theta(2, 2, rng)
-        timers = [GenerationTimer(functools.partial(envs_nav.make, case), task, theta, w, generations,
-                                  mix_weights(case)) for w in workers]
-        try:
-            rows = interleaved([*timers, BareTimer(case, generations)], rounds)
-        finally:
-            for t in timers:
-                t.close()
-        bare = float(np.median([s for s, _ in rows[-1]]))
-        for w, row in zip(workers, rows):
-            s = float(np.median([s for s, _ in row]))
+        times, bare = medians(functools.partial(envs_nav.make, case), task, theta, workers, generations, rounds,
+                              BareTimer(case, generations), mix_weights(case))
+        for w, s in zip(workers, times):
             print(f"{case:>4} {w:>7} {s:8.4f} {bare:10.4f} {s / bare:6.2f}")
 
 
@@ -151,25 +155,14 @@ def robots(names, workers, generations, rounds):
     for robot in names:
         env = envs_mujoco.make(robot)
         theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0], np.random.default_rng(0))
-        timers = [GenerationTimer(functools.partial(envs_mujoco.make, robot), np.array([0.5]), theta, w,
-                                  generations) for w in workers]
-        try:
-            rows = interleaved([*timers, robot_bare(robot, theta)], rounds)
-        finally:
-            for t in timers:
-                t.close()
-        bare = float(np.median([s for s, _ in rows[-1]]))
-        for w, row in zip(workers, rows):
-            s = float(np.median([s for s, _ in row]))
+        times, bare = medians(functools.partial(envs_mujoco.make, robot), np.array([0.5]), theta, workers,
+                              generations, rounds, robot_bare(robot, theta))
+        for w, s in zip(workers, times):
             print(f"{robot:>11} {w:>7} {s:8.4f} {bare:8.4f} {s / bare:6.2f}")
 
 
 def main(argv=None):
-    old = config.set_program("python -m reproduce.speed.limit")
-    try:
-        return command(argv)
-    finally:
-        config.set_program(old)
+    return console.command(command, argv, "python -m reproduce.speed.limit")
 
 
 def command(argv):
