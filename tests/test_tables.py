@@ -2,6 +2,7 @@
 import json
 import math
 import os
+import re
 
 import numpy as np
 import pytest
@@ -335,13 +336,19 @@ def test_a_difference_without_spread_is_as_far_from_zero_as_its_sign_says():
     assert [claims.decide(d, 0.0) for d in (0.5, -0.5, 0.0)] == [True, False, None]   # as the verdict says
 
 
-def test_the_readme_summary_has_a_row_per_claim_and_a_column_per_set():
+def test_the_report_table_has_a_row_per_claim_and_the_readme_a_line_per_set():
     from reproduce.reading import verdicts
-    text = verdicts.summary()
+    text = verdicts.table()
     assert "| claim | development (0-9 x 3) | held-out (10-19 x 3) |" in text
     row = [line for line in text.splitlines() if line.startswith("| Case 1: IW-IES-Mix has the best")][0]
     assert row.count("|") == 4 and all(v in {"HELD", "NOT HELD", "UNDECIDED"}
                                        for v in (cell.split(":")[0].strip() for cell in row.split("|")[2:4]))
+    lines = [line for line in verdicts.summary().splitlines() if line.startswith("- ")]
+    assert len(lines) == len(verdicts.SETS)
+    for line in lines:                       # the three counts add up to the claims of the set
+        m = re.search(r"(\d+) HELD, (\d+) NOT HELD, (\d+) UNDECIDED of (\d+) claims", line)
+        assert m and sum(map(int, m.groups()[:3])) == int(m.group(4)), line
+    assert "docs/report.md#how-a-verdict-is-decided" in verdicts.summary()
 
 
 def test_a_set_in_progress_is_named_as_incomplete(tmp_path):
