@@ -73,4 +73,5 @@ def test_the_limit_command_prints_its_ratios():
     with contextlib.redirect_stdout(out):
         assert limit.main(["--cases", "1", "--workers", "1", "--generations", "1", "--rounds", "1"]) == 0
     (row,) = [line.split() for line in out.getvalue().splitlines()[1:]]
-    assert row[:2] == ["1", "1"] and float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), abs=0.01)
+    assert row[:2] == ["1", "1"]                  # the ratio of the printed, rounded times (4 decimals)
+    assert float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), rel=0.03, abs=0.01)
