@@ -196,7 +196,7 @@ def run(cfg, log=print):
     cfg.task_list = draw_tasks(cfg, make_env())
     metrics, methods = methods_of(cfg)
     held = lock.hold(cfg.out, {m: {k: v for k, v in results.settings(cfg, m).items() if k not in results.SEEDS}
-                               for m in metrics + methods}, lock.RUN, lock.shared_methods, "run")
+                               for m in metrics + methods}, lock.RUN, lock.PER_METHOD, "run")
     try:
         return _run(cfg, make_env, metrics, methods, log)
     finally:

@@ -34,10 +34,16 @@ def shared_methods(theirs, mine):
     return out
 
 
-def hold(folder, mine, name=PROTOCOL, conflicts=equal_settings, who="protocol"):
+# A rule: (conflicts(theirs, mine) -> [difference], what the lock holds once mine joins).
+EQUAL = (equal_settings, lambda theirs, mine: theirs)                    # the protocol's
+PER_METHOD = (shared_methods, lambda theirs, mine: {**theirs, **mine})   # a single run's
+
+
+def hold(folder, mine, name=PROTOCOL, rule=EQUAL, who="protocol"):
     """Hold `folder` (returns the lock's file descriptor, for release).  mine: what this
-    writer writes (JSON); conflicts(theirs, mine) -> [difference]; a conflict while the
-    folder is held by another is refused naming `who` it is."""
+    writer writes (JSON); rule: EQUAL or PER_METHOD; a conflict while the folder is held
+    by another is refused naming `who` it is."""
+    conflicts, merge = rule
     mine = json.loads(json.dumps(mine))
     os.makedirs(folder, exist_ok=True)
     guard = os.open(folder, os.O_RDONLY)
@@ -62,7 +68,7 @@ def hold(folder, mine, name=PROTOCOL, conflicts=equal_settings, who="protocol"):
                 fail(f"--out {shown(os.path.dirname(folder) if who == 'protocol' else folder)}: another "
                      f"{who} ({pid}) is using {os.path.basename(folder) + '/' if who == 'protocol' else 'it'} "
                      f"with other settings ({'; '.join(what)}); wait for it to end or use another --out")
-            held["settings"] = {**theirs, **mine} if conflicts is shared_methods else theirs
+            held["settings"] = merge(theirs, mine)
         held["pids"] = alive(held.get("pids", [])) + [os.getpid()]
         os.ftruncate(fd, 0)
         os.pwrite(fd, (json.dumps(held) + "\n").encode(), 0)

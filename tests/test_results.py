@@ -63,7 +63,7 @@ def test_two_runs_of_other_settings_on_one_folder_at_once_are_refused(tmp_path):
     """D1: two single runs of other settings on one --out both wrote, each over the other's."""
     out = str(tmp_path / "out")
     hold = ("import sys, time\nfrom machinery import lock\n"
-            "lock.hold(sys.argv[1], {'ca': {'generations': 8}}, lock.RUN, lock.shared_methods, 'run')\n"
+            "lock.hold(sys.argv[1], {'ca': {'generations': 8}}, lock.RUN, lock.PER_METHOD, 'run')\n"
             "print('held', flush=True)\ntime.sleep(120)\n")
     holder = subprocess.Popen([sys.executable, "-c", hold, out], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     tiny = ["--pretrain-generations", "1", "--generations", "1", "--pop", "2", "--horizon", "5", "--workers", "1",
@@ -83,7 +83,7 @@ def test_two_runs_of_other_settings_on_one_folder_at_once_are_refused(tmp_path):
     finally:
         holder.kill()
         holder.wait()
-    fd = lock.hold(out, {"ca": {"generations": 1}}, lock.RUN, lock.shared_methods, "run")   # no stale lock
+    fd = lock.hold(out, {"ca": {"generations": 1}}, lock.RUN, lock.PER_METHOD, "run")   # no stale lock
     lock.release(out, fd)
 
 

@@ -58,7 +58,7 @@ PROG = "python -m reproduce.studies.swimmer_scale"
 
 
 def main(argv=None):
-    return console.run(command, sys.argv[1:] if argv is None else argv, PROG)
+    return console.command(command, argv, PROG)
 
 
 def command(argv):
