@@ -24,6 +24,7 @@ from typing import Callable, NamedTuple, Optional
 import numpy as np
 
 import nes
+from machinery import navbatch
 
 
 class Population(NamedTuple):
@@ -60,6 +61,31 @@ def stacked_layers(thetas, obs_dim, act_dim, hidden=nes.HIDDEN):
     return layers
 
 
+class Sequential:
+    """K environments of any kind stepped one after another (navbatch.Batch's interface):
+    each env.step as nes.rollout calls it."""
+
+    def __init__(self, envs, seed):
+        self.envs = envs
+        self.obs = np.array([env.reset(seed=seed)[0] for env in envs], dtype=float)
+        self.totals = [0.0] * len(envs)
+        self.running = list(range(len(envs)))
+
+    def step(self, actions):
+        """The running episodes take actions (k, act_dim) -> (their observations, done (k,)),
+        the done ones then left out."""
+        obs, done = np.empty((len(self.running), self.obs.shape[1])), np.zeros(len(self.running), bool)
+        for j, k in enumerate(self.running):
+            obs[j], reward, terminated, truncated, _ = self.envs[k].step(actions[j])
+            self.totals[k] += reward
+            done[j] = terminated or truncated
+        self.running = [k for k, d in zip(self.running, done) if not d]
+        return obs[~done], done
+
+    def results(self):
+        return [(total, env.behaviour()) for total, env in zip(self.totals, self.envs)]
+
+
 def rollouts(envs, thetas, seed):
     """The MLP's episodes of thetas (K, d) in lockstep, thetas[k] on envs[k]: the same
     [(return, behaviour)] as [nes.rollout(env, theta, seed) for ...], bit for bit, faster.
@@ -68,31 +94,28 @@ def rollouts(envs, thetas, seed):
     episodes still running (restacked when one ends) instead of K separate passes.  Exact:
     np.matmul over the stack (k, 1, fan_in) @ (k, fan_in, fan_out) calls the same BLAS
     routine (gemv) on the same numbers per instance as nes.mlp's np.dot(x, W), and the
-    bias, ReLU, tanh and bound are elementwise."""
+    bias, ReLU, tanh and bound are elementwise.  The environments step one by one
+    (Sequential), or, for the navigation cases, all at once (navbatch.Batch: the same
+    numbers as envs_nav's step)."""
     obs_dim, act_dim = envs[0].observation_space.shape[0], envs[0].action_space.shape[0]
     bound = envs[0].action_space.high
-    obs = [env.reset(seed=seed)[0] for env in envs]
-    totals, running, batch = [0.0] * len(envs), list(range(len(envs))), None
-    while running:
-        if running != batch:                    # the first step, or an episode ended
-            batch = running
-            layers = stacked_layers(thetas[batch], obs_dim, act_dim)    # (k, ...) stacks
-            x = np.array([obs[k] for k in batch], dtype=float)[:, None]  # (k, 1, obs_dim)
-            hs = [np.empty((len(batch), 1, o)) for _, o in nes.layer_shapes(obs_dim, act_dim)]
+    episodes = (navbatch.Batch if navbatch.applies(envs) else Sequential)(envs, seed)
+    running = np.arange(len(envs))
+    x, layers = episodes.obs[:, None].copy(), None                      # (k, 1, obs_dim)
+    while len(running):
+        if layers is None or len(x) != len(layers[0][0]):   # the first step, or an episode ended
+            layers = stacked_layers(thetas[running], obs_dim, act_dim)  # (k, ...) stacks
+            hs = [np.empty((len(running), 1, o)) for _, o in nes.layer_shapes(obs_dim, act_dim)]
         h = x
         for (W, b), out in zip(layers[:-1], hs):                        # as mlp, k at once
             h = np.maximum(np.add(np.matmul(h, W, out=out), b, out=out), 0.0, out=out)
         (W, b), a = layers[-1], hs[-1]
         np.tanh(np.add(np.matmul(h, W, out=a), b, out=a), out=a)
         a *= bound                                                      # (k, 1, act_dim)
-        running = []
-        for j, k in enumerate(batch):
-            obs[k], reward, terminated, truncated, _ = envs[k].step(a[j, 0])
-            totals[k] += reward
-            if not (terminated or truncated):
-                x[j, 0] = obs[k]
-                running.append(k)
-    return [(total, env.behaviour()) for total, env in zip(totals, envs)]
+        obs, done = episodes.step(a[:, 0])
+        running = running[~done]
+        x = obs[:, None]
+    return episodes.results()
 
 
 def episodes_lockstep(envs, pop, jobs):

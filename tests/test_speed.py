@@ -48,6 +48,42 @@ def test_lockstep_rollouts_equal_readable_rollouts_bit_for_bit(name):
         assert min(lengths) < H and len(set(lengths)) > 1
 
 
+@pytest.mark.parametrize("case, rule", [(1, "segment"), (2, "segment"), (3, "segment"), (3, "point")])
+def test_navigation_batch_equals_envs_nav_step_at_walls_shapes_goals_and_nan(case, rule):
+    """navbatch.Batch (every episode of a batch in one numpy step) against envs_nav's own
+    step, bit for bit, where the batch must ask the environment: large perturbations that
+    drive the agents into the walls and shapes, a task of its own per episode, episodes
+    that reach the goal at once (a zero policy beside the goal) and a NaN policy."""
+    make_env = functools.partial(envs_nav.make, case, 60, rule)
+    env, rng = make_env(), np.random.default_rng(case)
+    theta = nes.init_theta(2, 2, rng)
+    thetas = np.vstack([theta + sigma * rng.standard_normal((12, theta.size)) for sigma in (0.05, 1.0, 5.0)]
+                       + [np.zeros((2, theta.size)), np.full((1, theta.size), np.nan)])
+    tasks = [env.sample_task(rng) for _ in thetas]
+    for k in (-3, -2):                                  # the goal within GOAL_TOL of the start
+        tasks[k] = np.array([*tasks[k][:-2], *(env.start + [0.004, -0.003])])
+        if case == 2:                                   # (Case II's goal is fixed: its square anywhere)
+            tasks[k] = np.array([0.6, 0.6])
+    envs, asked = [make_env() for _ in thetas], []
+    for e, task in zip(envs, tasks):
+        e.set_task(task)
+        e.blocked = lambda *move, e=e: asked.append(type(e).blocked(e, *move)) or asked[-1]
+    assert pool.navbatch.applies(envs)
+    fast = pool.rollouts(envs, thetas, seed=3)
+    assert True in asked and False in asked          # moves near an edge went to envs_nav, both ways
+    for theta, task, e, (r, b) in zip(thetas, tasks, envs, fast):
+        env.set_task(task)
+        r0, b0 = nes.rollout(env, theta, seed=3)
+        assert (r == r0 or (np.isnan(r) and np.isnan(r0))) and np.array_equal(b, b0)
+        assert (e.t, e.x, e.y) == (env.t, env.x, env.y)    # each env left as its own steps leave it
+    lengths = [e.t for e in envs]
+    if case != 2:
+        assert min(lengths) < 60 and max(lengths) == 60     # some ended at the goal, others ran on
+    assert np.isnan(fast[-1][0])
+    positions = np.concatenate([b for _, b in fast[12:36]])
+    assert np.abs(positions).max() > 0.9                    # the walls were reached
+
+
 def _evolve(make_env, workers, policy=nes.mlp_policy, init=None, **kw):
     env = make_env()
     rng = np.random.default_rng(3)

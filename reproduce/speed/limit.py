@@ -15,7 +15,7 @@ test, a slab test on the whole population at once).  It prints (a) / (b).  For a
 (b) is `mujoco.mj_step` alone (frame_skip substeps, no policy) for as many steps as the
 generation's m + 1 episodes take (a Hopper episode may end early), so the ratio says what
 the policy and the rest of a generation add to the physics.
-Every timing is a median over --rounds interleaved rounds (benchmark.interleaved).
+Every timing is a median over --rounds interleaved rounds (timers.interleaved).
 """
 import argparse
 import functools
@@ -27,7 +27,7 @@ import numpy as np
 import envs_nav
 import nes
 from machinery import config, console
-from reproduce.speed.benchmark import GenerationTimer, Mix, interleaved
+from reproduce.speed.timers import GenerationTimer, Mix, interleaved
 import weights
 
 POP, H = 16, 100
