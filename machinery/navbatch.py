@@ -64,17 +64,17 @@ def puddles_free(envs):
 
 
 class Batch:
-    """K navigation episodes from env.reset(seed), stepped together (pool.Sequential's
+    """K navigation episodes from the start, stepped together (pool.Sequential's
     interface): `step(actions)` moves the episodes still running, `results()` gives
     [(return, behaviour)] as nes.rollout would and leaves each env as its own steps
-    would (position, t, trace)."""
+    would (position, t, trace).  seed: env.reset's, unused (see __init__)."""
 
     def __init__(self, envs, seed):
         self.envs = envs
-        for env in envs:
-            env.reset(seed=seed)
         K, H = len(envs), envs[0].horizon
-        self.obs = np.array([(env.x, env.y) for env in envs])    # (k, 2) of the running episodes
+        # env.reset(seed) would also seed gymnasium's np_random, which no navigation case
+        # draws from (the start is fixed): 17 generators a generation, 4% of its time.
+        self.obs = np.array([env.start for env in envs], dtype=float)    # (k, 2) of the running episodes
         self.rows = np.arange(K)                                 # which envs they are
         self.goal = np.array([env.goal for env in envs])
         self.totals = np.zeros(K)
@@ -86,40 +86,41 @@ class Batch:
     def step(self, actions):
         """The running episodes take actions (k, 2) -> (observations (k, 2), done (k,));
         envs_nav.NavEnv.step for k episodes at once.  The clip is the step's own, a no-op
-        on the lockstep's tanh-bounded actions (NaN passes through both)."""
+        on the lockstep's tanh-bounded actions (NaN passes through both).  (C-level numpy
+        calls only: ufuncs and their reduce, count_nonzero; an array method such as .all()
+        costs a Python call of its own, and this runs H times per generation.)"""
         a = np.minimum(np.maximum(actions, -envs_nav.BOUND), envs_nav.BOUND)
-        p, rows, full = self.obs, self.rows, len(self.rows) == len(self.envs)
-        if full:
+        p, rows = self.obs, self.rows
+        k = len(rows)
+        if k == len(self.envs):
             self.trace[self.t] = p
         else:
             self.trace[self.t, rows] = p
         q = p + a
-        reach = np.abs(q).max(axis=1)
+        reach = np.maximum.reduce(np.abs(q), axis=1)
         free = reach < 1.0 - MARGIN                             # inside the box (NaN: False)
         if self.shapes_free is not None:
             free &= self.shapes_free(p, q, rows)
-        if not free.all():
-            out = reach > 1.0 + MARGIN                          # surely out of the box: refused
-            for j in np.flatnonzero(~(free | out)):             # near an edge: the env decides
-                free[j] = not self.envs[rows[j]].blocked(p[j, 0], p[j, 1], q[j, 0], q[j, 1])
+        if np.count_nonzero(free) < k:
+            # Refused without asking: out of the box by more than MARGIN, or NaN (as step).
+            for j in np.flatnonzero(~free & (reach <= 1.0 + MARGIN)).tolist():   # near an edge:
+                free[j] = not self.envs[rows[j]].blocked(p[j, 0], p[j, 1], q[j, 0], q[j, 1])  # the env decides
             q = np.where(free[:, None], q, p)
-        pos = q
         self.t += 1
-        d = pos - (self.goal if full else self.goal[rows])
-        distance = np.array(list(map(math.hypot, *d.T.tolist())))
-        self.totals += -distance - envs_nav.CTRL_COST * (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
-        done = (np.abs(d) < envs_nav.GOAL_TOL).all(axis=1)     # terminated
+        d = q - (self.goal if k == len(self.envs) else self.goal[rows])
+        distance = np.fromiter(map(math.hypot, *d.T.tolist()), float, k)
+        self.totals -= distance + envs_nav.CTRL_COST * np.add.reduce(a * a, axis=1)   # += -h - c|a|^2, exactly
+        done = np.logical_and.reduce(np.abs(d) < envs_nav.GOAL_TOL, axis=1)    # terminated
         if self.t >= self.H:
             done[:] = True
-        if done.any():
+        if np.count_nonzero(done):
             ended = rows[done]
-            self.ends[ended], self.returns[ended], self.final[ended] = self.t, self.totals[done], pos[done]
-            self.trace[self.t:, ended] = pos[done]
+            self.ends[ended], self.returns[ended], self.final[ended] = self.t, self.totals[done], q[done]
+            self.trace[self.t:, ended] = q[done]
             keep = ~done
-            self.rows, self.totals = rows[keep], self.totals[keep]
-            pos = pos[keep]
-        self.obs = pos
-        return pos, done
+            self.rows, self.totals, q = rows[keep], self.totals[keep], q[keep]
+        self.obs = q
+        return q, done
 
     def results(self):
         out = []

@@ -121,19 +121,19 @@ def rollouts(envs, thetas, seed):
 def episodes_lockstep(envs, pop, jobs):
     """[episodes(env, pop, job) for job in jobs], every episode on its own environment
     of `envs` (one per episode), all in lockstep (`rollouts`): the same numbers."""
-    thetas, tasks, ends = [], [], []
-    for key, task in jobs:
+    ends = np.cumsum([1 if key is None else 2 for key, _ in jobs])
+    thetas, tasks = np.empty((ends[-1], pop.theta.size)), []        # (K, d), filled in place
+    for (key, task), j in zip(jobs, ends):
         if key is None:
-            members = [pop.theta]
+            thetas[j - 1] = pop.theta
         else:
-            eps = nes.perturbation(key, pop.theta.size)
-            members = [pop.theta + pop.sigma * eps, pop.theta - pop.sigma * eps]   # as episodes
-        thetas += members
-        tasks += [task] * len(members)
-        ends.append(len(thetas))
+            step = pop.sigma * nes.perturbation(key, pop.theta.size)   # as episodes does
+            np.add(pop.theta, step, out=thetas[j - 2])
+            np.subtract(pop.theta, step, out=thetas[j - 1])
+        tasks += [task] * (1 if key is None else 2)
     for env, task in zip(envs, tasks):
         env.set_task(task)
-    results = rollouts(envs, np.array(thetas), pop.seed)            # thetas (K, d)
+    results = rollouts(envs, thetas, pop.seed)
     return [([r for r, _ in results[i:j]], [b for _, b in results[i:j]])
             for i, j in zip([0, *ends], ends)]
 
