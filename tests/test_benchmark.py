@@ -75,3 +75,14 @@ def test_the_limit_command_prints_its_ratios():
     (row,) = [line.split() for line in out.getvalue().splitlines()[1:]]
     assert row[:2] == ["1", "1"]                  # the ratio of the printed, rounded times (4 decimals)
     assert float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), rel=0.03, abs=0.01)
+
+
+def test_the_split_arithmetic_times_every_share_at_once():
+    """limit.SplitTimer: W forked processes, each the largest share of the m + 1 episodes,
+    timed after a barrier; the slowest's seconds per generation, and no process left."""
+    import multiprocessing
+    from reproduce.speed import limit
+    timer = limit.SplitTimer(1, 1, 2)
+    assert timer.K == 9                                    # 17 episodes over 2 processes: 9 and 8
+    seconds, _ = timer()
+    assert 0 < seconds < 60 and not multiprocessing.active_children()

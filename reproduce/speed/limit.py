@@ -11,7 +11,10 @@ and (b) the bare arithmetic of that generation in one process: the m + 1 policie
 forward passes over H steps as stacked numpy products (one (m+1, 1, fan_in) @ (m+1,
 fan_in, fan_out) per layer and step), plus the environment's geometry done by vectorised
 numpy at the cheapest (Case I: clip, bounds, distance; Case II also the segment-square
-test, a slab test on the whole population at once).  It prints (a) / (b).  For a robot,
+test, a slab test on the whole population at once).  It prints (a) / (b), and for W > 1 workers also
+against (c), the same arithmetic split over W processes at once, each its share of the
+population (SplitTimer): the most W workers could reach on this machine, whose two
+processes slow each other down (shared caches and memory).  For a robot,
 (b) is `mujoco.mj_step` alone (frame_skip substeps, no policy) for as many steps as the
 generation's m + 1 episodes take (a Hopper episode may end early), so the ratio says what
 the policy and the rest of a generation add to the physics.
@@ -73,14 +76,15 @@ def bare_generation(case, layers, task, start):
 
 
 class BareTimer:
-    """() -> seconds of `generations` bare generations (bare_generation) per generation."""
+    """() -> seconds of `generations` bare generations (bare_generation) per generation,
+    of K episodes (m + 1 by default: the whole population in this process)."""
 
-    def __init__(self, case, generations):
+    def __init__(self, case, generations, K=POP + 1):
         rng = np.random.default_rng(0)
         env = envs_nav.make(case)
         self.case, self.generations = case, generations
         self.task, self.start = env.sample_task(rng), env.start
-        self.layers = stacked_layers(POP + 1, 2, 2, rng)
+        self.layers = stacked_layers(K, 2, 2, rng)
         bare_generation(case, self.layers, self.task, self.start)          # warm up
 
     def __call__(self):
@@ -90,34 +94,72 @@ class BareTimer:
         return (time.perf_counter() - start) / self.generations, None
 
 
+def _split_share(case, generations, K, ready, queue):
+    """In one of SplitTimer's processes: warm up, wait for the others, time its share."""
+    timer = BareTimer(case, generations, K)
+    ready.wait()
+    queue.put(timer()[0])
+
+
+class SplitTimer:
+    """() -> seconds per generation of the bare arithmetic split over `workers` processes
+    at once, each its share of the m + 1 episodes (the largest, ceil((m + 1) / workers),
+    in every one): what a generation at that worker count costs with nothing else, the
+    slowest process's time.  The processes start anew each call (forked, timed after a
+    barrier, so their start is not in the time)."""
+
+    def __init__(self, case, generations, workers):
+        self.case, self.generations, self.workers = case, generations, workers
+        self.K = -(-(POP + 1) // workers)
+
+    def __call__(self):
+        import multiprocessing
+        ctx = multiprocessing.get_context("fork")
+        ready, queue = ctx.Barrier(self.workers), ctx.Queue()
+        procs = [ctx.Process(target=_split_share, args=(self.case, self.generations, self.K, ready, queue))
+                 for _ in range(self.workers)]
+        for p in procs:
+            p.start()
+        times = [queue.get(timeout=600) for _ in procs]
+        for p in procs:
+            p.join()
+        return max(times), None
+
+
 def mix_weights(case):
     """IW-IES-Mix's weight function as a run of `case` makes it (its behaviour reference random)."""
     b = np.random.default_rng(1).uniform(-0.5, 0.5, (H, 2))
     return weights.make_weight_fn("mix", b, Mix)
 
 
-def medians(make_env, task, theta, workers, generations, rounds, bare, weight_fn=None):
-    """([median s per generation at each worker count], median s of `bare`), interleaved."""
+def medians(make_env, task, theta, workers, generations, rounds, bares, weight_fn=None):
+    """([median s per generation at each worker count], [median s of each of `bares`]),
+    all interleaved round by round."""
     timers = [GenerationTimer(make_env, task, theta, w, generations, weight_fn) for w in workers]
     try:
-        rows = interleaved([*timers, bare], rounds)
+        rows = interleaved([*timers, *bares], rounds)
     finally:
         for t in timers:
             t.close()
-    return [float(np.median([s for s, _ in row])) for row in rows[:-1]], float(np.median([s for s, _ in rows[-1]]))
+    med = [float(np.median([s for s, _ in row])) for row in rows]
+    return med[:len(timers)], med[len(timers):]
 
 
 def navigation(cases, workers, generations, rounds):
-    print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'arithmetic':>10} {'ratio':>6}   "
-          f"(medians of {rounds} interleaved rounds, {generations} generations each)")
+    print(f"{'case':>4} {'workers':>7} {'s/gen':>8} {'arithmetic':>10} {'ratio':>6} {'split':>8} {'ratio':>6}   "
+          f"(arithmetic: in 1 process; split: over the W processes; medians of {rounds} interleaved "
+          f"rounds, {generations} generations each)")
     for case in cases:
         env = envs_nav.make(case)
         rng = np.random.default_rng(0)
         task, theta = env.sample_task(rng), nes.init_theta(2, 2, rng)
-        times, bare = medians(functools.partial(envs_nav.make, case), task, theta, workers, generations, rounds,
-                              BareTimer(case, generations), mix_weights(case))
+        bares = [BareTimer(case, generations)] + [SplitTimer(case, generations, w) for w in workers if w > 1]
+        times, (bare, *split) = medians(functools.partial(envs_nav.make, case), task, theta, workers, generations,
+                                        rounds, bares, mix_weights(case))
+        split = iter(split)
         for w, s in zip(workers, times):
-            print(f"{case:>4} {w:>7} {s:8.4f} {bare:10.4f} {s / bare:6.2f}")
+            floor = bare if w == 1 else next(split)
+            print(f"{case:>4} {w:>7} {s:8.4f} {bare:10.4f} {s / bare:6.2f} {floor:8.4f} {s / floor:6.2f}")
 
 
 def episode_steps(env, theta, task, keys, seed, sigma=0.05):
@@ -155,8 +197,8 @@ def robots(names, workers, generations, rounds):
     for robot in names:
         env = envs_mujoco.make(robot)
         theta = nes.init_theta(env.observation_space.shape[0], env.action_space.shape[0], np.random.default_rng(0))
-        times, bare = medians(functools.partial(envs_mujoco.make, robot), np.array([0.5]), theta, workers,
-                              generations, rounds, robot_bare(robot, theta))
+        times, (bare,) = medians(functools.partial(envs_mujoco.make, robot), np.array([0.5]), theta, workers,
+                                 generations, rounds, [robot_bare(robot, theta)])
         for w, s in zip(workers, times):
             print(f"{robot:>11} {w:>7} {s:8.4f} {bare:8.4f} {s / bare:6.2f}")
 
