@@ -13,7 +13,12 @@
 #           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds, all nine methods
 #   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
 #           10 changes x 1 seed, against the protocol's seed-0 files
-# Usage: bash reproduce/recipes/run_like_authors.sh [ranges] [start] [navigation] [torso]   (default: all, in order)
+#   chosen  the setting the range study picks, at the protocol's 10 changes x 3 seeds with
+#           each seed's own universal policy (three per cell): Hopper's four baselines over
+#           U(0.5, 1.0) at lr 1e-2 (HalfCheetah keeps the default range: its cells are the
+#           protocol's).  Seed 0's universal policies are the range study's (same cache keys)
+# Usage: bash reproduce/recipes/run_like_authors.sh [ranges] [start] [navigation] [torso] [chosen]
+#        (default: ranges start navigation torso, in order)
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 D=results/locomotion/like-authors
@@ -53,6 +58,15 @@ for set in ${@:-ranges start navigation torso}; do
       log "halfcheetah --metric all --torso xpos, 10 x 1" $D/torso/run.log
       nice python run.py --case halfcheetah --metric all --runs 10 --seeds 1 --torso xpos --workers 2 \
         --out $D/torso >> $D/torso/run.log 2>&1 || exit 1 ;;
-    *) echo "bash reproduce/recipes/run_like_authors.sh: unknown set $set (ranges, start, navigation, torso)" >&2; exit 2 ;;
+    chosen)
+      C=$D/chosen/protocol
+      mkdir -p $C/cache
+      for f in $D/ranges/u0.5-1.0/cache/universal-*-casehopper-*.npz $D/ranges/authors/cache/universal-so-cma-casehopper-*.npz; do
+        [ -e "$f" ] && cp -n "$f" $C/cache/
+      done
+      log "hopper --baseline all --train-velocities 0.5,1.0, 10 x 3" $D/chosen/run.log
+      nice python run.py --case hopper --baseline all --metric none --runs 10 --seeds 3 --train-velocities 0.5,1.0 \
+        --workers 2 --out $D/chosen >> $D/chosen/run.log 2>&1 || exit 1 ;;
+    *) echo "bash reproduce/recipes/run_like_authors.sh: unknown set $set (ranges, start, navigation, torso, chosen)" >&2; exit 2 ;;
   esac
 done
