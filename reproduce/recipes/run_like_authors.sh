@@ -8,7 +8,9 @@
 #           baselines whose line differs: Hopper SO-CMA, HalfCheetah Hist and SO-CMA), the
 #           authors' lines at their lr 1e-3, and U(0.5, 1.0) (Hopper) / U(0.5, 2.0) (HalfCheetah)
 #   start   FS, CA and the three variants with one start state per run (--episode-start
-#           fixed), the three robots, 10 changes x 3 seeds
+#           fixed), the three robots, 10 changes x 3 seeds; then the four baselines with it,
+#           Hopper (over U(0.5, 1.0), the chosen setting) and HalfCheetah, 10 changes x seed 0
+#           (universal seed 0), against the chosen set's and the protocol's seed-0 files
 #   navigation  Tables IV and VI on the authors' navigation tasks (--tasks authors; Case III
 #           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds, all nine methods
 #   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
@@ -23,30 +25,38 @@ set -uo pipefail
 cd "$(dirname "$0")/../.."
 D=results/locomotion/like-authors
 log() { mkdir -p "$(dirname "$2")"; echo "== $1, $(date -u +%FT%TZ)" >> "$2"; }
-baselines() {   # robot, folder, baseline or all, extra flags...
-  local robot=$1 out=$D/ranges/$2 which=$3; shift 3
-  log "$robot $which $* -> $out" $D/ranges/run.log
+baselines() {   # robot, folder under $D, baseline or all, extra flags...
+  local robot=$1 out=$D/$2 which=$3; shift 3
+  local runlog=$(dirname "$out")/run.log
+  log "$robot $which $* -> $out" $runlog
   for r in 0 1 2 3 4 5 6 7 8 9; do
     nice python run.py --case "$robot" --baseline "$which" --metric none --seed $r --universal-seed 0 \
-      --workers 2 --resume --quiet --out "$out" "$@" >> $D/ranges/run.log 2>&1 || return 1
+      --workers 2 --resume --quiet --out "$out" "$@" >> $runlog 2>&1 || return 1
   done
 }
 for set in ${@:-ranges start navigation torso}; do
   case $set in
     ranges)
       # (the wide ranges' SO-CMA is the authors' line: Hopper U(0.5, 1.0), HalfCheetah U(0.5, 2.0))
-      baselines hopper authors so-cma --train-velocities authors || exit 1
-      for b in hist so-cma; do baselines halfcheetah authors $b --train-velocities authors || exit 1; done
-      for b in robust es-maml hist; do baselines hopper u0.5-1.0 $b --train-velocities 0.5,1.0 || exit 1; done
-      for b in robust es-maml hist; do baselines halfcheetah u0.5-2.0 $b --train-velocities 0.5,2.0 || exit 1; done
-      baselines hopper authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1
-      baselines halfcheetah authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1 ;;
+      baselines hopper ranges/authors so-cma --train-velocities authors || exit 1
+      for b in hist so-cma; do baselines halfcheetah ranges/authors $b --train-velocities authors || exit 1; done
+      for b in robust es-maml hist; do baselines hopper ranges/u0.5-1.0 $b --train-velocities 0.5,1.0 || exit 1; done
+      for b in robust es-maml hist; do baselines halfcheetah ranges/u0.5-2.0 $b --train-velocities 0.5,2.0 || exit 1; done
+      baselines hopper ranges/authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1
+      baselines halfcheetah ranges/authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1 ;;
     start)
       for robot in swimmer hopper halfcheetah; do
         log "$robot --metric all --episode-start fixed, 10 x 3" $D/start/run.log
         nice python run.py --case $robot --metric all --runs 10 --seeds 3 --episode-start fixed --workers 2 \
           --out $D/start >> $D/start/run.log 2>&1 || exit 1
-      done ;;
+      done
+      mkdir -p $D/start/baselines/cache     # the universal policies do not depend on the start: reuse them
+      for f in $D/ranges/u0.5-1.0/cache/universal-*-casehopper-*.npz $D/ranges/authors/cache/universal-so-cma-casehopper-*.npz \
+               results/protocol/cache/universal-*-casehalfcheetah-*.npz; do
+        [ -e "$f" ] && cp -n "$f" $D/start/baselines/cache/
+      done
+      baselines hopper start/baselines all --episode-start fixed --train-velocities 0.5,1.0 || exit 1
+      baselines halfcheetah start/baselines all --episode-start fixed || exit 1 ;;
     navigation)
       log "--table 4 --tasks authors, 10 x 3" results/navigation/authors-tasks/run.log
       nice python run.py --table 4 --tasks authors --workers 2 --out results/navigation/authors-tasks \
