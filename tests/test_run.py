@@ -9,14 +9,10 @@ import time
 
 import pytest
 
+from conftest import subprocess_cli
 from machinery import results
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def cli(*args, timeout=120):
-    return subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=timeout)
 
 
 def load(out, case, metric, change=1, seed=0):
@@ -40,11 +36,20 @@ def load(out, case, metric, change=1, seed=0):
     ["--case", "3", "--puddle-rule", "edge"],
     ["--case", "1", "--baseline", "robust", "--universal-generations", "0"], ["--case", "1", "--universal-generations", "5"],
 ])
-def test_bad_input_one_line_and_exit_2(args, tmp_path):
-    p = cli(*args, "--out", str(tmp_path), timeout=30)
+def test_bad_input_one_line_and_exit_2(args, tmp_path, run_py):
+    bad_input_is_one_line_and_exit_2(run_py(*args, "--out", str(tmp_path)), tmp_path)
+
+
+def bad_input_is_one_line_and_exit_2(p, tmp_path):
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("run.py: error:"), p.stderr
     assert p.stdout == "" and not os.listdir(tmp_path)               # no work was done
+
+
+@pytest.mark.parametrize("args", [["--case", "4"], ["--sigma", "0"]])     # argparse's check, config's
+def test_bad_input_on_the_real_command_line_is_one_line_and_exit_2(args, tmp_path):
+    """The cases above run run.main in the test's process; these, python run.py itself."""
+    bad_input_is_one_line_and_exit_2(subprocess_cli(*args, "--out", str(tmp_path), timeout=30), tmp_path)
 
 
 @pytest.mark.parametrize("args", [
@@ -52,18 +57,25 @@ def test_bad_input_one_line_and_exit_2(args, tmp_path):
     ["--table", "7", "--tasks", "authors"], ["--table", "4", "--puddle-rule", "point"],
     ["--case", "1", "--metric", "qu", "--runs", "2", "--universal-generations", "5"],
 ])
-def test_protocol_flags_that_apply_to_none_of_its_columns_are_refused(args, tmp_path):
-    p = cli(*args, "--out", str(tmp_path), timeout=30)
+def test_protocol_flags_that_apply_to_none_of_its_columns_are_refused(args, tmp_path, run_py):
+    applies_to_none_of_its_columns(run_py(*args, "--out", str(tmp_path)))
+
+
+def applies_to_none_of_its_columns(p):
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.count("\n") == 1 and "applies only to" in p.stderr, p.stderr
 
 
-TINY = ["--pretrain-generations", "40", "--generations", "30", "--pop", "8"]
+def test_a_protocol_flag_of_none_of_its_columns_on_the_real_command_line(tmp_path):
+    applies_to_none_of_its_columns(subprocess_cli("--table", "4", "--puddle-rule", "point", "--out", str(tmp_path),
+                                                  timeout=30))
 
 
-def test_command_line_adapts_and_saves_results(tmp_path):
+
+
+def test_command_line_adapts_and_saves_results(tmp_path, run_py):
     out = str(tmp_path)
-    p = cli("--case", "1", "--metric", "qu", "--lr", "1e-2", "--workers", "2",
+    p = run_py("--case", "1", "--metric", "qu", "--lr", "1e-2", "--workers", "2",
             "--pretrain-generations", "50", "--generations", "40", "--out", out)
     assert p.returncode == 0, p.stderr
     r = load(out, 1, "qu")
@@ -86,8 +98,8 @@ def test_command_line_adapts_and_saves_results(tmp_path):
     assert "Our protocol on the same case (10 changes x 3 seeds" in table and qu in table
 
 
-def test_help_shows_every_default():
-    p = cli("--help", timeout=30)
+def test_help_shows_every_default(run_py):
+    p = run_py("--help", timeout=30)
     options = p.stdout[p.stdout.index("options:"):].split("\n  -")[2:]    # after -h
     assert len(options) > 30 and all("default" in o for o in options), \
         [o.split()[0] for o in options if "default" not in o]
@@ -103,21 +115,22 @@ def test_no_reference_outside_the_repository():
     assert not hits, hits
 
 
-def test_same_seed_same_returns_any_worker_count_and_cache_reuse(tmp_path):
+def test_same_seed_same_returns_any_worker_count_and_cache_reuse(tmp_path, run_py):
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
-    args = ["--case", "2", "--metric", "mix", *TINY, "--generations", "5", "--quiet"]
-    assert cli(*args, "--workers", "1", "--out", a).returncode == 0
-    assert cli(*args, "--workers", "2", "--out", b).returncode == 0
+    args = ["--case", "2", "--metric", "mix", "--pretrain-generations", "3", "--generations", "3", "--pop", "4",
+            "--horizon", "20", "--quiet"]
+    assert run_py(*args, "--workers", "1", "--out", a).returncode == 0
+    assert run_py(*args, "--workers", "2", "--out", b).returncode == 0
     assert load(a, 2, "mix")["returns"] == load(b, 2, "mix")["returns"]
-    p = cli(*args[:-1], "--metric", "n", "--workers", "2", "--out", b)   # second metric
+    p = run_py(*args[:-1], "--metric", "n", "--workers", "2", "--out", b)   # second metric
     assert "pre-trained theta* loaded" in p.stdout and " pre-train " not in p.stdout
-    p = cli(*args, "--workers", "1", "--seed", "1", "--out", a)
+    p = run_py(*args, "--workers", "1", "--seed", "1", "--out", a)
     assert load(a, 2, "mix", seed=1)["returns"] != load(a, 2, "mix")["returns"]
 
 
-def test_all_metrics_and_a_chain_of_changes(tmp_path):
+def test_all_metrics_and_a_chain_of_changes(tmp_path, run_py):
     out = str(tmp_path)
-    p = cli("--case", "3", "--metric", "all", "--changes", "2", "--pretrain-generations", "3",
+    p = run_py("--case", "3", "--metric", "all", "--changes", "2", "--pretrain-generations", "3",
             "--generations", "3", "--pop", "4", "--quiet", "--out", out)
     assert p.returncode == 0, p.stderr
     for metric in ("fs", "ca", "n", "qu", "mix"):
@@ -144,13 +157,13 @@ def test_ctrl_c_stops_cleanly_leaving_no_worker(tmp_path):
     assert left == ""
 
 
-BASELINE_TINY = ["--generations", "3", "--pop", "4", "--quiet"]
+BASELINE_TINY = ["--generations", "3", "--pop", "4", "--horizon", "20", "--quiet"]
 
 
 @pytest.mark.parametrize("case", ["1", "2", "3"])
-def test_every_baseline_end_to_end_beside_iw_ies(case, tmp_path):
+def test_every_baseline_end_to_end_beside_iw_ies(case, tmp_path, run_py):
     out = str(tmp_path)
-    p = cli("--case", case, "--baseline", "all", "--metric", "mix", "--pretrain-generations", "3",
+    p = run_py("--case", case, "--baseline", "all", "--metric", "mix", "--pretrain-generations", "3",
             *BASELINE_TINY, "--out", out)
     assert p.returncode == 0, p.stderr
     for name, label in [("robust", "Robust"), ("so-cma", "SO-CMA"), ("hist", "Hist"),
@@ -161,22 +174,22 @@ def test_every_baseline_end_to_end_beside_iw_ies(case, tmp_path):
     assert os.path.getsize(os.path.join(out, f"case{case}_mix+baseline-all_seed0.png")) > 1000
 
 
-def test_baselines_same_returns_on_any_worker_count_and_cached_universal_policy(tmp_path):
+def test_baselines_same_returns_on_any_worker_count_and_cached_universal_policy(tmp_path, run_py):
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     args = ["--case", "1", "--baseline", "all", *BASELINE_TINY]
-    assert cli(*args, "--workers", "1", "--out", a).returncode == 0
-    assert cli(*args, "--workers", "2", "--out", b).returncode == 0
+    assert run_py(*args, "--workers", "1", "--out", a).returncode == 0
+    assert run_py(*args, "--workers", "2", "--out", b).returncode == 0
     for name in ("robust", "so-cma", "hist", "es-maml"):
         assert load(a, 1, name)["returns"] == load(b, 1, name)["returns"]
     assert not os.path.exists(os.path.join(a, "case1_qu_change1_seed0.json"))   # baselines only
     assert os.path.exists(os.path.join(a, "case1_baseline-all_seed0.png"))
-    p = cli(*args[:-1], "--baseline", "hist", "--out", a)
+    p = run_py(*args[:-1], "--baseline", "hist", "--out", a)
     assert "Hist's universal policy loaded" in p.stdout and "pre-train" not in p.stdout
 
 
-def test_discrepancy_trains_first_quadrant_and_tests_third(tmp_path):
+def test_discrepancy_trains_first_quadrant_and_tests_third(tmp_path, run_py):
     out = str(tmp_path)
-    p = cli("--case", "1", "--discrepancy", "--baseline", "robust", "--metric", "mix", "--changes",
+    p = run_py("--case", "1", "--discrepancy", "--baseline", "robust", "--metric", "mix", "--changes",
             "2", "--pretrain-generations", "3", *BASELINE_TINY, "--out", out)
     assert p.returncode == 0, p.stderr
     for name in ("robust", "mix"):
@@ -186,7 +199,7 @@ def test_discrepancy_trains_first_quadrant_and_tests_third(tmp_path):
     assert "-42.38" in p.stdout                                            # Table III's Robust
 
 
-def test_protocol_killed_then_resumed_recomputes_nothing_finished(tmp_path):
+def test_protocol_killed_then_resumed_recomputes_nothing_finished(tmp_path, run_py):
     out = str(tmp_path)
     results = os.path.join(out, "quick")
     args = [sys.executable, "run.py", "--table", "4", "--quick", "--workers", "1", "--out", out]
@@ -203,23 +216,23 @@ def test_protocol_killed_then_resumed_recomputes_nothing_finished(tmp_path):
     proc.wait()
     before = finished()
     assert 3 <= len(before) < 20, len(before)                  # it stopped part-way
-    p = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    p = run_py(*args[2:])                                      # the resume: in this process
     assert p.returncode == 0, p.stderr
     after = finished()
     assert len(after) == 20                                    # 2 cases x 2 runs x 5 metrics
     assert all(after[path] == before[path] for path in before)  # untouched
     assert "already done" in p.stdout and "(2x1)" in p.stdout and "IW-IES-Mix" in p.stdout
     assert os.path.exists(os.path.join(results, "table4.md"))
-    again = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    again = run_py(*args[2:])
     assert "4 jobs, 4 already done" in again.stdout and finished() == after
 
 
-def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path):
+def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path, run_py):
     pytest.importorskip("ray", reason="ray is not installed (pip install -r requirements-ray.txt)")
     outs = {}
     for pool in ("ray", "mp"):
         out = str(tmp_path / pool)
-        p = cli("--case", "1", "--runs", "2", "--metric", "qu", "--quick", "--workers", "2",
+        p = run_py("--case", "1", "--runs", "2", "--metric", "qu", "--quick", "--workers", "2",
                 "--pool", pool, "--out", out, timeout=180)
         assert p.returncode == 0, p.stderr
         outs[pool] = sorted((os.path.basename(f), json.load(open(f))["returns"])
@@ -227,21 +240,21 @@ def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path):
     assert len(outs["ray"]) == 2 and outs["ray"] == outs["mp"]
 
 
-def test_novelty_ref_new_runs_is_recorded_and_old_files_stay_valid(tmp_path):
+def test_novelty_ref_new_runs_is_recorded_and_old_files_stay_valid(tmp_path, run_py):
     """--novelty-ref new: one flag away, in the results' settings; a file written before the
     flag existed (no novelty_ref in its settings) counts as 'old', the paper's."""
     out = str(tmp_path)
     args = ["--case", "2", "--metric", "n", "--compare", "none", "--pretrain-generations", "5",
             "--generations", "4", "--pop", "4", "--horizon", "30", "--workers", "1", "--quiet", "--out", out]
-    p = cli(*args, "--novelty-ref", "new")
+    p = run_py(*args, "--novelty-ref", "new")
     assert p.returncode == 0, p.stderr
     new = load(out, 2, "n")
     assert new["settings"]["novelty_ref"] == "new"
-    p = cli(*args, "--resume")                           # the default, old: a different file
+    p = run_py(*args, "--resume")                           # the default, old: a different file
     assert "novelty_ref: new -> old" in p.stderr and p.returncode == 2
     r = dict(new, settings={k: v for k, v in new["settings"].items() if k != "novelty_ref"})
     assert results.saved_settings(r)["novelty_ref"] == "old"
-    p = cli("--case", "2", "--metric", "qu", "--novelty-ref", "new")
+    p = run_py("--case", "2", "--metric", "qu", "--novelty-ref", "new")
     assert p.returncode == 2 and "--novelty-ref applies only to -N and -Mix" in p.stderr
 
 
@@ -288,10 +301,10 @@ def test_the_python_snippets_in_the_docs_run_on_the_committed_results():
     assert not failed, failed
 
 
-def test_a_protocol_of_another_size_names_its_table_by_it(tmp_path):
+def test_a_protocol_of_another_size_names_its_table_by_it(tmp_path, run_py):
     """--runs/--seeds other than the table's own: the table file says R x S, so the paper-size
     table beside it is not overwritten."""
-    p = cli("--table", "4", "--quick", "--runs", "1", "--workers", "1", "--out", str(tmp_path), timeout=120)
+    p = run_py("--table", "4", "--quick", "--runs", "1", "--workers", "1", "--out", str(tmp_path), timeout=120)
     assert p.returncode == 0, p.stderr
     assert os.path.exists(tmp_path / "quick" / "table4-1x1.md")
     assert not os.path.exists(tmp_path / "quick" / "table4.md")
