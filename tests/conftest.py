@@ -150,3 +150,19 @@ def tiny_cache(_tiny_caches, tmp_path):
         shutil.copytree(made[key], mine)
         return mine
     return cache
+
+
+def pytest_collection_modifyitems(items):
+    """The tests on a Ray pool run last, on one Ray started once (ray_session): no pool is
+    forked from this process while Ray's threads run in it."""
+    items.sort(key=lambda item: "ray_session" in getattr(item, "fixturenames", ()))
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    """Ray, if installed (else the test is skipped): pool.ray_pool starts it on first use, as
+    in a run, and it is shut down after the last test."""
+    ray = pytest.importorskip("ray", reason="ray is not installed (pip install -r requirements-ray.txt)")
+    yield ray
+    if ray.is_initialized():
+        ray.shutdown()

@@ -17,15 +17,13 @@ from machinery import preflight
 from machinery import experiment
 from machinery import store
 from reproduce.reading import tables
+from conftest import subprocess_cli
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["--generations", "5", "--pretrain-generations", "5", "--horizon", "20"]
 LONG = ["--generations", "100000", "--pretrain-generations", "3", "--horizon", "20"]
 
 
-def cli(*args, timeout=120):
-    return subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=timeout)
 
 
 def _ctrl_c_as_a_terminal_gives_it():
@@ -129,9 +127,9 @@ def test_workers_do_not_outlive_a_killed_parent(tmp_path, start):
 
 
 # ---------------------------------------------------------------- files
-def test_a_truncated_result_and_a_garbled_cache_are_set_aside_and_recomputed(tmp_path):
+def test_a_truncated_result_and_a_garbled_cache_are_set_aside_and_recomputed(tmp_path, run_py):
     out = str(tmp_path)
-    assert cli("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1").returncode == 0
+    assert run_py("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1").returncode == 0
     result = os.path.join(out, "case1_qu_change1_seed0.json")
     good = json.load(open(result))
     with open(result, "r+") as fh:
@@ -140,7 +138,7 @@ def test_a_truncated_result_and_a_garbled_cache_are_set_aside_and_recomputed(tmp
     data = bytearray(open(cache, "rb").read())
     data[len(data) // 2] ^= 0xFF
     open(cache, "wb").write(bytes(data))
-    p = cli("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1", "--resume")
+    p = run_py("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1", "--resume")
     assert p.returncode == 0, p.stderr
     assert f"{result} cannot be read" in p.stderr and f"{cache} cannot be read" in p.stderr
     assert os.path.exists(result + ".unreadable") and os.path.exists(cache + ".unreadable")
@@ -148,39 +146,40 @@ def test_a_truncated_result_and_a_garbled_cache_are_set_aside_and_recomputed(tmp
     assert "IW-IES-Qu" in p.stdout and "FS " in p.stdout                  # the table from disk
 
 
-def test_tables_name_and_skip_an_unreadable_file(tmp_path):
-    assert cli("--case", "1", "--metric", "ca", *TINY, "--out", str(tmp_path), "--workers", "1").returncode == 0
+def test_tables_name_and_skip_an_unreadable_file(tmp_path, run_py, capsys):
+    assert run_py("--case", "1", "--metric", "ca", *TINY, "--out", str(tmp_path), "--workers", "1").returncode == 0
     with open(tmp_path / "case1_qu_change1_seed3.json", "w") as fh:
         fh.write("{\"metric\": \"qu\", \"ret")
-    p = subprocess.run([sys.executable, "-m", "reproduce.reading.tables", str(tmp_path)], cwd=ROOT, capture_output=True, text=True)
-    assert p.returncode == 0 and "| CA |" in p.stdout
-    assert "case1_qu_change1_seed3.json cannot be read" in p.stderr and "Traceback" not in p.stderr
+    capsys.readouterr()
+    assert tables.main([str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert "| CA |" in out and "case1_qu_change1_seed3.json cannot be read" in err and "Traceback" not in err
 
 
-def test_a_resume_with_other_settings_stops_and_names_what_differs(tmp_path):
+def test_a_resume_with_other_settings_stops_and_names_what_differs(tmp_path, run_py):
     out = str(tmp_path)
-    assert cli("--case", "1", "--metric", "ca", *TINY, "--out", out, "--workers", "1").returncode == 0
-    p = cli("--case", "1", "--metric", "ca", *TINY, "--horizon", "30", "--out", out, "--resume")
+    assert run_py("--case", "1", "--metric", "ca", *TINY, "--out", out, "--workers", "1").returncode == 0
+    p = run_py("--case", "1", "--metric", "ca", *TINY, "--horizon", "30", "--out", out, "--resume")
     assert p.returncode == 2 and p.stderr.count("\n") == 1
     assert "case1_ca_change1_seed0.json (horizon: 20 -> 30)" in p.stderr
 
 
-def test_the_protocol_recomputes_results_of_other_settings(tmp_path):
+def test_the_protocol_recomputes_results_of_other_settings(tmp_path, run_py):
     proto = ["--runs", "2", "--seeds", "1", "--case", "1", "--metric", "ca", "--out", str(tmp_path), "--workers", "1"]
-    assert cli(*proto, *TINY).returncode == 0
+    assert run_py(*proto, *TINY).returncode == 0
     files = sorted(glob.glob(str(tmp_path / "protocol" / "case1" / "*.json")))
     assert len(files) == 2
-    p = cli(*proto, *TINY, "--generations", "8")
+    p = run_py(*proto, *TINY, "--generations", "8")
     assert p.returncode == 0 and "2 jobs, 0 already done" in p.stdout, p.stdout
     assert all(len(json.load(open(f))["returns"]) == 8 for f in files)
     assert all(os.path.exists(f + ".stale") for f in files)              # the old ones kept aside
-    assert cli(*proto, *TINY, "--generations", "8").stdout.count("2 already done") == 1
+    assert run_py(*proto, *TINY, "--generations", "8").stdout.count("2 already done") == 1
 
 
-def test_curves_are_drawn_from_every_result_on_disk(tmp_path):
+def test_curves_are_drawn_from_every_result_on_disk(tmp_path, run_py):
     import matplotlib.image
     out = str(tmp_path)
-    assert cli("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1").returncode == 0
+    assert run_py("--case", "1", "--metric", "all", *TINY, "--out", out, "--workers", "1").returncode == 0
     os.remove(os.path.join(out, "case1_fs_change1_seed0.json"))
     cfg = config.parse_config(["--case", "1", "--metric", "all", *TINY, "--out", out, "--resume"])
     table, saved = experiment.run(cfg, log=lambda m: None)
@@ -230,10 +229,18 @@ def test_a_diverged_return_is_strict_json_and_counted_in_tables(tmp_path, monkey
     (["--cache", "/proc/iwies"], "--cache /proc/iwies: cannot write there"),
     (["--delta-rho-n", "0.1"], "applies only with --schedule paper"),
 ])
-def test_flags_that_cannot_work_are_one_line_and_exit_2(args, says, tmp_path):
-    p = cli(*args, *(["--out", str(tmp_path / "o")] if "--out" not in args else []), timeout=30)
+def test_flags_that_cannot_work_are_one_line_and_exit_2(args, says, tmp_path, run_py):
+    cannot_work(run_py(*args, *(["--out", str(tmp_path / "o")] if "--out" not in args else [])), says)
+
+
+def cannot_work(p, says):
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and says in p.stderr, p.stderr
     assert p.stdout == ""
+
+
+def test_a_flag_that_cannot_work_on_the_real_command_line(tmp_path):
+    """The cases above run run.main in the test's process; this one, python run.py itself."""
+    cannot_work(subprocess_cli("--pop", "1000000", "--out", str(tmp_path / "o"), timeout=30), "need about")
 
 
 def test_an_out_that_cannot_be_a_directory_or_is_too_long_is_refused_at_once(tmp_path, capsys):
@@ -267,7 +274,7 @@ def test_an_out_that_cannot_be_a_directory_or_is_too_long_is_refused_at_once(tmp
 
 def test_pool_ray_without_ray_says_how_to_install(tmp_path):
     pytest.importorskip("importlib").util.find_spec("ray") is None or pytest.skip("Ray is installed")
-    p = cli("--pool", "ray", "--out", str(tmp_path), timeout=30)
+    p = subprocess_cli("--pool", "ray", "--out", str(tmp_path), timeout=30)
     assert p.returncode == 2 and "pip install -r requirements-ray.txt" in p.stderr
 
 

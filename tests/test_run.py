@@ -227,8 +227,7 @@ def test_protocol_killed_then_resumed_recomputes_nothing_finished(tmp_path, run_
     assert "4 jobs, 4 already done" in again.stdout and finished() == after
 
 
-def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path, run_py):
-    pytest.importorskip("ray", reason="ray is not installed (pip install -r requirements-ray.txt)")
+def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path, run_py, ray_session):
     outs = {}
     for pool in ("ray", "mp"):
         out = str(tmp_path / pool)

@@ -93,11 +93,7 @@ def test_unknown_pool_is_refused():
         pool.Evaluator(_make(1), 2, pool="dask")
 
 
-def test_ray_pool_equals_the_multiprocessing_pool():
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        pytest.skip("ray is not installed (pip install -r requirements-ray.txt)")
+def test_ray_pool_equals_the_multiprocessing_pool(ray_session):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)      # Ray's own imports
         on_ray = _evolve(_make("swimmer"), 2, pool="ray")
