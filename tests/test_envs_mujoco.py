@@ -3,8 +3,6 @@ import functools
 import json
 import os
 import re
-import subprocess
-import sys
 import warnings
 
 import numpy as np
@@ -20,12 +18,12 @@ ROBOTS = list(SIZES)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def tiny_robust(tmp_path, out, *extra):
-    """run.py: Hopper's Robust at a tiny size into tmp_path/out, the universal policies cached in tmp_path/cache."""
-    return subprocess.run([sys.executable, "run.py", "--case", "hopper", "--baseline", "robust", "--generations", "2",
-                           "--pop", "2", "--horizon", "5", "--workers", "1", "--log-every", "1", "--cache",
-                           str(tmp_path / "cache"), "--out", str(tmp_path / out), *extra],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+def tiny_robust(cli, tmp_path, out, *extra):
+    """run.py (cli: conftest's run_py): Hopper's Robust at a tiny size into tmp_path/out, the
+    universal policies cached in tmp_path/cache."""
+    return cli("--case", "hopper", "--baseline", "robust", "--generations", "2", "--pop", "2", "--horizon", "5",
+               "--workers", "1", "--log-every", "1", "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / out),
+               *extra)
 
 
 @pytest.mark.parametrize("robot", SIZES)
@@ -143,23 +141,21 @@ def test_paper_velocities_run_r_takes_the_rth_selected_row(robot):
     assert drawn == [float(authors.sample_task(r)[0]) for r in [np.random.default_rng(0)] for _ in range(200)]
 
 
-def test_a_robot_run_records_the_paper_velocity_of_its_env_seed(tmp_path):
-    p = subprocess.run([sys.executable, "run.py", "--case", "hopper", "--metric", "ca", "--env-seed", "3",
-                        "--pretrain-generations", "1", "--generations", "1", "--pop", "2", "--horizon", "5",
-                        "--workers", "1", "--quiet", "--out", str(tmp_path)], cwd=ROOT, capture_output=True,
-                       text=True, timeout=120)
+def test_a_robot_run_records_the_paper_velocity_of_its_env_seed(tmp_path, run_py):
+    p = run_py("--case", "hopper", "--metric", "ca", "--env-seed", "3", "--pretrain-generations", "1",
+               "--generations", "1", "--pop", "2", "--horizon", "5", "--workers", "1", "--quiet", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     with open(tmp_path / "casehopper_ca_change1_seed0.json") as fh:
         r = json.load(fh)
     assert r["tasks"] == [[0.5], [0.85]] and r["settings"]["goal_velocities"] == "paper"
 
 
-def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp_path):
+def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp_path, run_py):
     import baselines
     sampler = baselines.train_sampler("hopper", None, box=((0.8,), (0.9,)))
     drawn = [float(sampler(np.random.default_rng(k))[0]) for k in range(100)]
     assert 0.8 <= min(drawn) and max(drawn) <= 0.9 and max(drawn) - min(drawn) > 0.05
-    run = functools.partial(tiny_robust, tmp_path)
+    run = functools.partial(tiny_robust, run_py, tmp_path)
     assert run("a").returncode == 0
     p = run("b", "--train-velocities", "0.8,0.9")
     assert p.returncode == 0, p.stderr
@@ -172,8 +168,8 @@ def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp
     assert "universal policy loaded" in run("c", "--train-velocities", "0.8,0.9").stdout
 
 
-def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp_path):
-    run = functools.partial(tiny_robust, tmp_path)
+def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp_path, run_py):
+    run = functools.partial(tiny_robust, run_py, tmp_path)
     p = run("a", "--universal-generations", "3")
     assert p.returncode == 0, p.stderr
     assert re.findall(r"pre-train\s*\| gen\s+\d+/(\d+)", p.stdout) == ["3"] * 3, p.stdout      # gens 1, 2, 3 of 3
@@ -186,7 +182,7 @@ def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp
     assert "universal policy loaded" in run("c", "--universal-generations", "3").stdout
 
 
-def test_authors_train_velocities_are_per_baseline(tmp_path):
+def test_authors_train_velocities_are_per_baseline(tmp_path, run_py):
     """--train-velocities authors: each baseline's range as the authors' env files toggle it;
     where it is the default range, the default's cached universal policy is reused."""
     import baselines
@@ -195,7 +191,7 @@ def test_authors_train_velocities_are_per_baseline(tmp_path):
     assert baselines.authors_train("halfcheetah", "so-cma") == ((0.5,), (2.0,))
     for robot, method in (("hopper", "robust"), ("hopper", "hist"), ("halfcheetah", "es-maml"), ("swimmer", "so-cma")):
         assert baselines.authors_train(robot, method) == baselines.TRAIN[robot]
-    run = functools.partial(tiny_robust, tmp_path)
+    run = functools.partial(tiny_robust, run_py, tmp_path)
     assert run("a").returncode == 0
     p = run("b", "--train-velocities", "authors")              # Hopper's Robust: the default range
     assert p.returncode == 0 and "universal policy loaded" in p.stdout, p.stdout + p.stderr
@@ -203,7 +199,7 @@ def test_authors_train_velocities_are_per_baseline(tmp_path):
         assert json.load(fh)["settings"]["train_velocities"] == "authors"
 
 
-def test_fixed_episode_start_gives_every_generation_the_same_start(tmp_path):
+def test_fixed_episode_start_gives_every_generation_the_same_start(tmp_path, run_py):
     """--episode-start fixed: every fine-tuning generation's episodes start where generation
     0's do (one start per run); varied: a new start each generation; recorded, refused off the robots."""
     seeds = [nes.start_seeds((0, 1, 1), "fixed")(g) for g in range(5)]
@@ -222,13 +218,12 @@ def test_fixed_episode_start_gives_every_generation_the_same_start(tmp_path):
     theta = nes.random_theta(ev.env, (0, 3))
     nes.evolve(ev, theta, np.array([0.8]), 4, 1e-3, 0.05, 2, (0, 1, 1), start="fixed")
     assert len(set(ev.seen)) == 1
-    p = tiny_robust(tmp_path, "a", "--episode-start", "fixed", "--metric", "ca")
+    p = tiny_robust(run_py, tmp_path, "a", "--episode-start", "fixed", "--metric", "ca")
     assert p.returncode == 0, p.stderr
     for m in ("robust", "ca"):
         with open(tmp_path / "a" / f"casehopper_{m}_change1_seed0.json") as fh:
             assert json.load(fh)["settings"]["episode_start"] == "fixed"
-    p = subprocess.run([sys.executable, "run.py", "--case", "1", "--episode-start", "fixed", "--out", str(tmp_path / "x")],
-                       cwd=ROOT, capture_output=True, text=True, timeout=60)
+    p = run_py("--case", "1", "--episode-start", "fixed", "--out", str(tmp_path / "x"))
     assert p.returncode == 2 and "applies only to the robots" in p.stderr
 
 
@@ -255,20 +250,19 @@ def test_gymnasium_make_gives_the_projects_robot(robot):
             break
 
 
-def test_torso_xpos_ends_the_observation_with_the_frame_origin_and_keys_its_caches(tmp_path):
+def test_torso_xpos_ends_the_observation_with_the_frame_origin_and_keys_its_caches(tmp_path, run_py):
     """--torso xpos (the authors' get_body_com): HalfCheetah's last three numbers are the
     torso frame's origin, the rest unchanged; recorded, in the pre-training cache's key."""
     ours, theirs = envs_mujoco.make("halfcheetah", 10), envs_mujoco.make("halfcheetah", 10, torso="xpos")
     a, b = ours.reset(seed=2)[0], theirs.reset(seed=2)[0]
     assert np.array_equal(a[:17], b[:17]) and np.array_equal(b[17:], theirs.data.xpos[1])
     assert np.array_equal(a[17:], ours.data.xipos[1]) and a[17] - b[17] > 0.1       # the centre of mass is ahead
-    run = functools.partial(subprocess.run, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    tiny = ["run.py", "--case", "halfcheetah", "--metric", "ca", "--pretrain-generations", "1", "--generations", "1",
+    tiny = ["--case", "halfcheetah", "--metric", "ca", "--pretrain-generations", "1", "--generations", "1",
             "--pop", "2", "--horizon", "5", "--workers", "1", "--cache", str(tmp_path / "cache")]
-    assert run([sys.executable, *tiny, "--out", str(tmp_path / "a")]).returncode == 0
-    p = run([sys.executable, *tiny, "--torso", "xpos", "--out", str(tmp_path / "b")])
+    assert run_py(*tiny, "--out", str(tmp_path / "a")).returncode == 0
+    p = run_py(*tiny, "--torso", "xpos", "--out", str(tmp_path / "b"))
     assert p.returncode == 0 and "loaded" not in p.stdout, p.stdout + p.stderr      # its own pre-training
     with open(tmp_path / "b" / "casehalfcheetah_ca_change1_seed0.json") as fh:
         assert json.load(fh)["settings"]["torso"] == "xpos"
-    p = run([sys.executable, "run.py", "--case", "hopper", "--torso", "xpos", "--out", str(tmp_path / "c")])
+    p = run_py("--case", "hopper", "--torso", "xpos", "--out", str(tmp_path / "c"))
     assert p.returncode == 2 and "--torso applies only to HalfCheetah" in p.stderr

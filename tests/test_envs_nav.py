@@ -1,8 +1,4 @@
 """envs_nav.py: the Gymnasium API, the geometry (brute-force checks), rewards, termination."""
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -247,13 +243,11 @@ def test_gymnasium_make_gives_the_projects_environment(case):
     assert type(made.unwrapped) is cls
 
 
-def test_the_puddle_rule_is_part_of_the_pre_training_key(tmp_path):
+def test_the_puddle_rule_is_part_of_the_pre_training_key(tmp_path, run_py):
     """A theta* pre-trained under one puddle rule is never loaded for the other."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    tiny = [sys.executable, "run.py", "--case", "3", "--metric", "ca", "--pretrain-generations", "1", "--generations",
+    tiny = ["--case", "3", "--metric", "ca", "--pretrain-generations", "1", "--generations",
             "1", "--pop", "2", "--horizon", "5", "--workers", "1", "--cache", str(tmp_path / "cache")]
-    runs = [subprocess.run(tiny + extra + ["--out", str(tmp_path / o)], cwd=root, capture_output=True, text=True,
-                           timeout=120) for o, extra in (("a", []), ("b", ["--puddle-rule", "point"]),
-                                                         ("c", ["--puddle-rule", "point"]))]
+    runs = [run_py(*tiny, *extra, "--out", str(tmp_path / o)) for o, extra in
+            (("a", []), ("b", ["--puddle-rule", "point"]), ("c", ["--puddle-rule", "point"]))]
     assert [p.returncode for p in runs] == [0, 0, 0], runs[1].stderr
     assert "loaded" not in runs[1].stdout and "loaded" in runs[2].stdout

@@ -4,8 +4,6 @@ command on a tiny grid, and the command line's checks."""
 import glob
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -226,15 +224,23 @@ def test_stop_on_escape_ends_the_run_at_the_escape():
     assert out["escape_generation"] == 1
 
 
-def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
+def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path, monkeypatch, capsys):
     theta_file = tmp_path / "theta.npz"
     np.savez(theta_file, theta=nes.init_theta(2, 2, np.random.default_rng(3)), b_star=np.zeros((20, 2)))
     out = tmp_path / "map"
-    cmd = [sys.executable, "-m", "reproduce.studies.escape.command", "map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
+    cmd = ["map", "--theta", str(theta_file), "--grid", "2", "--seeds", "0",
            "--methods", "ca,n", "--out", str(out), "--cache", str(tmp_path / "cache"), "--generations", "2",
            "--horizon", "20", "--quiet", "--full"]
-    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert p.returncode == 0, p.stderr
+    monkeypatch.chdir(ROOT)                    # python -m reproduce.studies.escape.command CMD..., in this process
+    seen, trapped = {}, escape_runs.trapped    # theta*'s 41 x 41 trap grid, rolled out once for both pictures
+
+    def once(theta, square, horizon=100):
+        key = (theta.tobytes(), tuple(np.asarray(square, float)), horizon)
+        if key not in seen:
+            seen[key] = trapped(theta, square, horizon)
+        return seen[key]
+    monkeypatch.setattr(escape_runs, "trapped", once)
+    assert escape.main(cmd) == 0, capsys.readouterr().err
     cells = sorted(glob.glob(str(out / "cell*_seed0.json")))
     assert len(cells) == 8 and (out / "escape_map.png").stat().st_size > 1000
     r = json.load(open(out / "cell1_0_n_seed0.json"))
@@ -242,8 +248,7 @@ def test_map_command_on_a_tiny_grid_resumes_and_draws(tmp_path):
     assert r["horizon"] == 20 and r["escape_level"] == -10.0 and r["kind"] == "escape" and r["pop"] == 16
     assert r["escape_generation"] == escape_runs.escape_generation(r["returns"], horizon=20)
     stamps = [os.path.getmtime(c) for c in cells]
-    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert p.returncode == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
+    assert escape.main(cmd) == 0 and [os.path.getmtime(c) for c in cells] == stamps     # skipped
     k = sum(json.load(open(c))["escape_generation"] is not None for c in cells if "_ca_" in c)
     assert f"| CA | {k}/4 |" in escape_tables.summary([str(out)])
 
