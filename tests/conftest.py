@@ -4,15 +4,16 @@
   `results.read(path, repair=False)` of such a file (what every table, claim and the summary
   after a run read the committed sets with) parses it once too and checks it once per name
   (the committed files do not change while the suite runs; any other file is read as always).
-- `run_py`: run.py's `main(argv)` in this process, its exit status and output as a
-  subprocess's would be (for checks that do not need a fresh process: bad arguments, what a
-  run writes and prints); a test of signals, killed workers or pipes starts the real command.
-- `tiny_cache(case, *args)`: the cache folder of one tiny pre-training per case and settings,
-  made once a session and copied to each test that uses it (a test may write to its copy).
+- `in_process(*args)` and the fixture `run_py`: run.py's `main(argv)` in this process, its
+  exit status and output as a subprocess's would be (for checks that do not need a fresh
+  process: bad arguments, what a run writes and prints); a test of signals, killed workers,
+  pipes or standard output starts the real command (`subprocess_cli`).
+- `ray_session`: one Ray for the tests on a Ray pool, which run last.
 """
+import contextlib
+import io
 import json
 import os
-import shutil
 import signal
 import stat
 import subprocess
@@ -45,17 +46,17 @@ def committed_json(path):
     """The committed results file `path` parsed as results.read parses it (strict JSON: no
     NaN), once a session; raises what parsing raises."""
     from machinery import results
-    sig = _signature(path)
-    assert sig is not None, f"{path} is no committed file"
+    sig = _signature(path) or (path, None, None)       # no committed file: parsed, not kept
     if sig not in _parsed:
         try:
             with open(path) as fh:
                 _parsed[sig] = json.load(fh, parse_constant=results._strict)
         except (OSError, ValueError, RecursionError) as exc:
             _parsed[sig] = exc
-    if isinstance(_parsed[sig], Exception):
-        raise _parsed[sig]
-    return _parsed[sig]
+    parsed = _parsed[sig] if sig[1] is not None else _parsed.pop(sig)
+    if isinstance(parsed, Exception):
+        raise parsed
+    return parsed
 
 
 @pytest.fixture(autouse=True, scope="session")
@@ -98,25 +99,30 @@ def exit_status(code):
     return 1
 
 
-@pytest.fixture
-def run_py(capsys, monkeypatch):
-    """cli(*args): run.py ARGS in this process (from the repository root, as the tests'
-    subprocesses), returning Ran(returncode, stdout, stderr) of this call only."""
+def in_process(*args):
+    """run.py ARGS in this process, from the repository root as the tests' subprocesses:
+    Ran(its exit status, what it printed on standard output and error)."""
     import run
-    monkeypatch.chdir(ROOT)
-
-    def cli(*args, timeout=None):
-        capsys.readouterr()
-        term = signal.getsignal(signal.SIGTERM)
-        try:
+    out, err, cwd = io.StringIO(), io.StringIO(), os.getcwd()
+    term = signal.getsignal(signal.SIGTERM)
+    try:
+        os.chdir(ROOT)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
                 status = run.main([str(a) for a in args])
             except SystemExit as stop:
                 status = exit_status(stop.code)
-        finally:
-            signal.signal(signal.SIGTERM, term)        # run.py's handler is its process's only
-        out, err = capsys.readouterr()
-        return Ran(status, out, err)
+    finally:
+        signal.signal(signal.SIGTERM, term)        # run.py's handler is its process's only
+        os.chdir(cwd)
+    return Ran(status, out.getvalue(), err.getvalue())
+
+
+@pytest.fixture
+def run_py():
+    """cli(*args): in_process(*args) (timeout, as subprocess.run's, is not needed here)."""
+    def cli(*args, timeout=None):
+        return in_process(*args)
     return cli
 
 
@@ -124,32 +130,6 @@ def subprocess_cli(*args, timeout=120):
     """The real command line: python run.py ARGS in a fresh interpreter (the one running the tests)."""
     return subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, capture_output=True,
                           text=True, timeout=timeout)
-
-
-@pytest.fixture(scope="session")
-def _tiny_caches(tmp_path_factory):
-    return tmp_path_factory.mktemp("tiny-caches"), {}
-
-
-@pytest.fixture
-def tiny_cache(_tiny_caches, tmp_path):
-    """tiny_cache(*args) -> a folder of this test's own holding the pre-trained theta* (and
-    universal policies) that `run.py ARGS` makes: computed once a session per ARGS (in this
-    process), copied here.  ARGS: a run's flags but --out and --cache."""
-    import run
-    root, made = _tiny_caches
-
-    def cache(*args):
-        key = tuple(str(a) for a in args)
-        if key not in made:
-            out = root / f"run{len(made)}"
-            status = run.main([*key, "--quiet", "--out", str(out), "--cache", str(out / "cache")])
-            assert status == 0, key
-            made[key] = out / "cache"
-        mine = tmp_path / f"cache{len(list(tmp_path.glob('cache*')))}"
-        shutil.copytree(made[key], mine)
-        return mine
-    return cache
 
 
 def pytest_collection_modifyitems(items):

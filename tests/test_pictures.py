@@ -156,12 +156,11 @@ def test_world_draws_the_square_and_the_puddles():
 
 
 # ---------------------------------------------------------------- the command line
-def test_cli_saves_every_navigation_picture(tmp_path):
+def test_cli_saves_every_navigation_picture(tmp_path, monkeypatch, capsys):
     save = tmp_path / "pics"
-    p = subprocess.run([sys.executable, "-m", "reproduce.pictures", "--case", "2", *TINY, "--metrics", "n",
-                        "mix", "--out", str(tmp_path), "--save", str(save)],
-                       cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert p.returncode == 0, p.stderr
+    monkeypatch.chdir(ROOT)           # python -m reproduce.pictures ..., in this process (the one below: a real one)
+    assert pictures.main(["--case", "2", *TINY, "--metrics", "n", "mix", "--out", str(tmp_path), "--save", str(save)]) \
+        in (0, None), capsys.readouterr().err
     names = {"case2_map_n_seed0.png": (1100, 550), "case2_map_mix_seed0.png": (1100, 550),
              "case2_population_gen0_n_seed0.png": (1650, 506),
              "case2_telemetry_seed0.png": (1100, 715)}

@@ -16,6 +16,7 @@ from machinery import config
 from machinery import experiment
 from machinery import results
 from machinery import store
+from conftest import committed_json, in_process
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["--generations", "5", "--pretrain-generations", "5", "--horizon", "20", "--workers", "1"]
@@ -32,7 +33,7 @@ def cli(*args, **kw):
 def diverged(tmp_path_factory):
     """The output folder of the diverging run (CA and -Mix, one change each)."""
     out = tmp_path_factory.mktemp("diverged")
-    p = cli(*DIVERGING, "--out", str(out))
+    p = in_process(*DIVERGING, "--out", str(out))
     assert p.returncode == 0, p.stderr
     return out
 
@@ -127,9 +128,11 @@ def test_every_committed_results_file_is_accepted():
     if not paths:
         pytest.skip("no results/ in this checkout")
     bad = []
-    for p in paths:
-        with open(p) as fh:
-            reason = results.check(json.load(fh), p)
+    for p in paths:                  # parsed once a session (conftest), checked here
+        try:
+            reason = results.check(committed_json(p), p)
+        except (OSError, ValueError, RecursionError) as exc:
+            reason = f"cannot be read ({type(exc).__name__}: {exc})"
         if reason:
             bad.append(f"{p}: {reason}")
     assert not bad, bad[:5]
@@ -188,7 +191,7 @@ def test_a_diverged_run_is_a_valid_file_that_the_resume_keeps(diverged, tmp_path
         store.write_json(str(out / name), r)
     os.symlink(diverged / "cache", out / "cache")
     kept = os.path.getmtime(out / "case1_mix_change1_seed0.json")
-    p = cli(*DIVERGING, "--out", str(out), "--resume", "--quiet")
+    p = in_process(*DIVERGING, "--out", str(out), "--resume", "--quiet")
     assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
     assert f"{out / 'case1_ca_change1_seed0.json'} is not a valid results file (it has no 'returns')" in p.stderr
     assert os.path.getmtime(out / "case1_mix_change1_seed0.json") == kept        # reused
