@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from conftest import in_process
 from machinery import config, lock, results, store
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -70,14 +71,12 @@ def test_two_runs_of_other_settings_on_one_folder_at_once_are_refused(tmp_path):
             "--quiet", "--out", out]
     try:
         assert holder.stdout.readline() == "held\n"
-        p = subprocess.run([sys.executable, "run.py", "--case", "1", "--metric", "ca", *tiny], cwd=ROOT,
-                           capture_output=True, text=True, timeout=120)
+        p = in_process("--case", "1", "--metric", "ca", *tiny)              # run.py, in this process
         assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
         assert f"another run (pid {holder.pid}) is using it with other settings (" in p.stderr
         assert "ca generations: 8 -> 1;" in p.stderr
         assert not list(os.scandir(out)) or {e.name for e in os.scandir(out)} == {lock.RUN}
-        p = subprocess.run([sys.executable, "run.py", "--case", "1", "--metric", "qu", "--compare", "none", *tiny],
-                           cwd=ROOT, capture_output=True, text=True, timeout=120)
+        p = in_process("--case", "1", "--metric", "qu", "--compare", "none", *tiny)
         assert p.returncode == 0, p.stderr                       # another method: no file in common
         assert os.path.exists(os.path.join(out, results.name("1", "qu", 1, 0)))
     finally:

@@ -193,26 +193,24 @@ def test_protocol_columns_cover_every_table_once():
     assert all(len(ms) == len(set(ms)) for ms in merged.values())
 
 
-def test_paired_command_prints_hand_computed_differences(tmp_path):
-    import subprocess
-    import sys
+def test_paired_command_prints_hand_computed_differences(tmp_path, capsys):
     main = tmp_path / "main"
     main.mkdir()
     for run, (a, b) in enumerate([(-10.0, -14.0), (-20.0, -30.0)]):
         _result(main, "mix", run, run, [a, a + 2])           # average a + 1, final a + 2
         _result(main, "ca", run, run, [b, b])
-    def paired(*flags):
-        return subprocess.run([sys.executable, "-m", "reproduce.reading.tables", "--paired", *flags, str(main), "mix:ca"],
-                              capture_output=True, text=True, check=True).stdout
+    def paired(*argv):                 # python -m reproduce.reading.tables --paired ARGV..., in this process
+        capsys.readouterr()
+        assert tables.main(["--paired", *argv]) == 0
+        return capsys.readouterr().out
     # averages: differences 5 and 11 -> 8 +- 3; finals: 6 and 12 -> 9 +- 3
-    assert paired() == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
-    assert paired("--final") == "IW-IES-Mix - CA: +9.00 +- 3.00 over 2 changes\n"
+    assert paired(str(main), "mix:ca") == "IW-IES-Mix - CA: +8.00 +- 3.00 over 2 changes\n"
+    assert paired("--final", str(main), "mix:ca") == "IW-IES-Mix - CA: +9.00 +- 3.00 over 2 changes\n"
     other = tmp_path / "other"
     other.mkdir()
     for run, a in enumerate([-11.0, -25.0]):                  # METHOD@DIR: another directory's files
         _result(other, "mix", run, run, [a, a])
-    out = subprocess.run([sys.executable, "-m", "reproduce.reading.tables", "--paired", str(main), f"mix@{other}:ca"],
-                         capture_output=True, text=True, check=True).stdout
+    out = paired(str(main), f"mix@{other}:ca")
     assert out == f"IW-IES-Mix ({other}) - CA: +4.00 +- 1.00 over 2 changes\n"       # 3 and 5
 
 
