@@ -145,13 +145,14 @@ def test_a_fifo_named_as_a_result_hangs_neither_tables_nor_a_resume(tmp_path):
 
 
 def test_a_worker_ended_by_sigterm_stops_the_run_within_a_second(tmp_path):
-    from test_faults import children, wait_for
+    from test_faults import children, pretrained, wait_for
     p = subprocess.Popen([sys.executable, "run.py", "--case", "1", "--metric", "ca", "--generations", "100000",
                           "--pretrain-generations", "3", "--horizon", "20", "--workers", "2", "--out", str(tmp_path)],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert wait_for(lambda: children(p.pid), 60), "the pool did not start"
-        time.sleep(1.0)                                       # adapting, on the pool
+        assert wait_for(lambda: pretrained(tmp_path), 60), "the pre-training did not finish"
+        time.sleep(0.1)                                       # adapting, on the pool
         worker = children(p.pid)[0]
         os.kill(worker, signal.SIGTERM)
         start = time.time()

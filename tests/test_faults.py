@@ -81,10 +81,18 @@ def wait_for(condition, seconds):
     return condition()
 
 
-def started_pool(p, n):
-    """Wait until the run `p` has n pool processes and has begun adapting; their pids."""
+def pretrained(out):
+    """The pre-trained theta* cached under the output folder `out` (a run's, or a protocol's
+    jobs'): what a run writes when its pre-training is done and its adaptation begins."""
+    return glob.glob(os.path.join(out, "**", "pretrain-case*-" + "[0-9a-f]" * 16 + ".npz"), recursive=True)
+
+
+def started_pool(p, n, out):
+    """Wait until the run `p` (writing to `out`) has n pool processes and has begun adapting
+    (its pre-training cached); their pids."""
     assert wait_for(lambda: len(children(p.pid)) >= n, 60), "the pool did not start"
-    time.sleep(1.0)
+    assert wait_for(lambda: pretrained(out), 60), "the pre-training did not finish"
+    time.sleep(0.1)
     return children(p.pid)
 
 
@@ -94,7 +102,7 @@ def test_a_killed_worker_ends_the_run_with_a_message(tmp_path, protocol, start):
     args = (["--runs", "3", "--case", "1", "--metric", "ca"] if protocol
             else ["--case", "1", "--metric", "ca"])
     p = start(*args, *LONG, "--workers", "2", "--out", str(tmp_path))
-    worker = started_pool(p, 1)[0]
+    worker = started_pool(p, 1, tmp_path)[0]
     os.kill(worker, signal.SIGKILL)                     # as the out-of-memory killer would
     t = time.time()
     _, err = p.communicate(timeout=10)
@@ -109,7 +117,7 @@ def test_sigterm_stops_cleanly_and_leaves_no_process(tmp_path, protocol, start):
     args = (["--runs", "3", "--case", "1", "--metric", "ca"] if protocol
             else ["--case", "1", "--metric", "ca"])
     p = start(*args, *LONG, "--workers", "2", "--out", str(tmp_path))
-    workers = started_pool(p, 1)
+    workers = started_pool(p, 1, tmp_path)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=10)
     assert p.returncode == 143 and "terminated: finished results are saved" in err, err
@@ -119,7 +127,7 @@ def test_sigterm_stops_cleanly_and_leaves_no_process(tmp_path, protocol, start):
 def test_workers_do_not_outlive_a_killed_parent(tmp_path, start):
     p = start("--runs", "3", "--case", "1", "--metric", "ca", *LONG, "--workers", "2",
               "--out", str(tmp_path))
-    workers = started_pool(p, 2)
+    workers = started_pool(p, 2, tmp_path)
     p.kill()
     p.communicate(timeout=10)
     assert wait_for(lambda: not any(alive(w) for w in workers), 5)
@@ -291,7 +299,7 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
 
 
 def test_ctrl_c_keeps_the_finished_changes_and_draws_their_curve(tmp_path, start):
-    p = start("--case", "1", "--metric", "ca", "--changes", "100", "--generations", "200",
+    p = start("--case", "1", "--metric", "ca", "--changes", "100", "--generations", "20",
               "--pretrain-generations", "3", "--horizon", "20", "--workers", "1", "--out", str(tmp_path),
               "--log-every", "1000000")
     first = tmp_path / "case1_ca_change1_seed0.json"
