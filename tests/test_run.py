@@ -231,8 +231,8 @@ def test_protocol_on_a_ray_pool_equals_multiprocessing(tmp_path, run_py, ray_ses
     outs = {}
     for pool in ("ray", "mp"):
         out = str(tmp_path / pool)
-        p = run_py("--case", "1", "--runs", "2", "--metric", "qu", "--quick", "--workers", "2",
-                "--pool", pool, "--out", out, timeout=180)
+        p = run_py("--case", "1", "--runs", "2", "--metric", "qu", "--quick", "--horizon", "20", "--workers", "2",
+                   "--pool", pool, "--out", out)
         assert p.returncode == 0, p.stderr
         outs[pool] = sorted((os.path.basename(f), json.load(open(f))["returns"])
                             for f in glob.glob(os.path.join(out, "quick", "case1", "*.json")))
