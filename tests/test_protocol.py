@@ -11,6 +11,7 @@ import time
 
 import pytest
 
+from conftest import in_process
 from machinery import lock
 from reproduce import protocol
 
@@ -94,9 +95,7 @@ def test_a_protocol_of_other_settings_on_the_same_folder_is_refused(tmp_path, ca
         assert f"another protocol (pid {holder.pid}) is using protocol/ with other settings " \
                "(generations: 8 -> 5; horizon: default -> 20)" in err
         # run.py's protocol is refused before any work, in one line
-        p = subprocess.run([sys.executable, "run.py", "--runs", "1", "--case", "1", "--metric", "ca",
-                            "--generations", "5", "--out", str(tmp_path)], cwd=ROOT,
-                           capture_output=True, text=True, timeout=60)
+        p = in_process("--runs", "1", "--case", "1", "--metric", "ca", "--generations", "5", "--out", str(tmp_path))
         assert p.returncode == 2 and p.stderr.count("\n") == 1 and "generations: 8 -> 5" in p.stderr, p.stderr
         assert p.stdout == "" and not os.path.exists(os.path.join(root, "case1"))
     finally:
@@ -123,8 +122,7 @@ def test_a_setting_reaches_only_the_jobs_it_applies_to(tmp_path):
     columns = [(tag, ["fs", "robust"]) for tag, _ in protocol.columns_of(cfg)]     # no -N, no -Mix
     for job in protocol.protocol_jobs(cfg, columns, str(tmp_path)):
         assert "novelty_ref" not in job.given and job.goal_velocities == "authors"
-    p = subprocess.run([sys.executable, "run.py", "--table", "4", "--goal-velocities", "paper", "--out",
-                        str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    p = in_process("--table", "4", "--goal-velocities", "paper", "--out", str(tmp_path))      # run.py, in this process
     assert p.returncode == 2 and "--goal-velocities applies only to the robots" in p.stderr, p.stderr
     assert not os.path.exists(tmp_path / "protocol" / "case1")
 

@@ -303,7 +303,7 @@ def test_the_python_snippets_in_the_docs_run_on_the_committed_results():
 def test_a_protocol_of_another_size_names_its_table_by_it(tmp_path, run_py):
     """--runs/--seeds other than the table's own: the table file says R x S, so the paper-size
     table beside it is not overwritten."""
-    p = run_py("--table", "4", "--quick", "--runs", "1", "--workers", "1", "--out", str(tmp_path), timeout=120)
+    p = run_py("--table", "4", "--quick", "--runs", "1", "--horizon", "20", "--workers", "1", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     assert os.path.exists(tmp_path / "quick" / "table4-1x1.md")
     assert not os.path.exists(tmp_path / "quick" / "table4.md")
