@@ -293,10 +293,13 @@ def test_the_python_snippets_in_the_docs_run_on_the_committed_results():
                    if "python -c" in m.group(1) and "from reproduce" in m.group(1)]
     assert len(blocks) >= 5
     env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    procs = [(f, line, subprocess.Popen(["bash", "-c", block], cwd=ROOT, stdout=subprocess.PIPE, env=env,
-                                        stderr=subprocess.PIPE, text=True)) for f, line, block in blocks]
-    failed = [(f, line, p.communicate(timeout=300)[1][-300:]) for f, line, p in procs]
-    failed = [x for x, (_, _, p) in zip(failed, procs) if p.returncode != 0]
+    where = {}                                 # a block two docs show alike runs once, for both
+    for f, line, block in blocks:
+        where.setdefault(block, []).append((f, line))
+    procs = {block: subprocess.Popen(["bash", "-c", block], cwd=ROOT, stdout=subprocess.PIPE, env=env,
+                                     stderr=subprocess.PIPE, text=True) for block in where}
+    errors = {block: p.communicate(timeout=300)[1][-300:] for block, p in procs.items()}
+    failed = [(f, line, errors[block]) for block, p in procs.items() if p.returncode != 0 for f, line in where[block]]
     assert not failed, failed
 
 
