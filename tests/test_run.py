@@ -46,10 +46,9 @@ def bad_input_is_one_line_and_exit_2(p, tmp_path):
     assert p.stdout == "" and not os.listdir(tmp_path)               # no work was done
 
 
-@pytest.mark.parametrize("args", [["--case", "4"], ["--sigma", "0"]])     # argparse's check, config's
-def test_bad_input_on_the_real_command_line_is_one_line_and_exit_2(args, tmp_path):
-    """The cases above run run.main in the test's process; these, python run.py itself."""
-    bad_input_is_one_line_and_exit_2(subprocess_cli(*args, "--out", str(tmp_path), timeout=30), tmp_path)
+def test_bad_input_on_the_real_command_line_is_one_line_and_exit_2(tmp_path):
+    """The cases above run run.main in the test's process; this one, python run.py itself."""
+    bad_input_is_one_line_and_exit_2(subprocess_cli("--case", "4", "--out", str(tmp_path), timeout=30), tmp_path)
 
 
 @pytest.mark.parametrize("args", [
