@@ -114,3 +114,21 @@ def test_comparable_names_every_shared_setting_that_differs(tmp_path):
     assert results.comparable(a, a) == [] and results.comparable(a, b) == ["lr: 0.001 vs 0.01"]   # seeds aside
     assert results.comparable(a, b, only=results.ENVIRONMENT) == []
     assert "horizon" in results.ENVIRONMENT and "generations" not in results.ENVIRONMENT
+
+
+def test_a_set_read_for_some_methods_parses_only_their_files():
+    """resultset.load(methods=...): the files named for those methods only, the same
+    results as reading every file and keeping theirs (run.py's summary reads two columns of
+    a committed set of nine this way)."""
+    from reproduce.reading import resultset
+    d = os.path.join(ROOT, "results", "protocol", "case1")
+    opened = []
+    real = results.read
+    try:
+        results.read = lambda path, **kw: opened.append(path) or real(path, **kw)
+        some = resultset.load(d, changes=range(10), seeds=3, methods=["qu", "ca"])
+    finally:
+        results.read = real
+    every = resultset.load(d, changes=range(10), seeds=3, keep=lambda r: r["metric"] in ("qu", "ca"))
+    assert some == every and len(some) == 60 and {r["metric"] for r in some} == {"qu", "ca"}
+    assert len(opened) == len(set(opened)) and all(("_qu_" in p or "_ca_" in p) for p in opened)

@@ -95,13 +95,20 @@ def check_set(files, paths, tag=None):
     return out
 
 
-def load_with_paths(directory, keep=None, changes=None, seeds=None, tag=None):
+def load_with_paths(directory, keep=None, changes=None, seeds=None, tag=None, methods=None):
     """[(results file, path)] of the set under `directory`: the files results.read
     accepts (a bad one is named in a warning and skipped), checked as one set (check_set;
     tag: the case column it must be), those for which keep(r) holds, of the environment
     changes in `changes` (a range or set of env seeds) and the first `seeds` protocol
-    seeds (see seed_index).  Raises Refused."""
-    pairs = [(r, p) for r, p in ((results.read(p, repair=False), p) for p in files(directory)) if r]
+    seeds (see seed_index).  methods: only the files named for these methods are read (by
+    file name, results.NAME_RE; then each file's own method must be one of them too), so
+    a reader of two columns of a set of nine does not parse the other seven.  Raises Refused."""
+    paths = files(directory)
+    if methods is not None:
+        wanted = set(methods)
+        paths = [p for p in paths if (m := results.NAME_RE.fullmatch(os.path.basename(p))) and m["metric"] in wanted]
+        keep = (lambda r, keep=keep: r["metric"] in wanted and (keep is None or keep(r)))
+    pairs = [(r, p) for r, p in ((results.read(p, repair=False), p) for p in paths) if r]
     pairs = [(r, p) for r, p in pairs if (keep is None or keep(r))
              and (changes is None or run_of(r) in changes)
              and (seeds is None or (seed_index(r) is not None and seed_index(r) < seeds))]
@@ -110,9 +117,9 @@ def load_with_paths(directory, keep=None, changes=None, seeds=None, tag=None):
     return [(r, p) for r, p in pairs if id(r) in ids]
 
 
-def load(directory, keep=None, changes=None, seeds=None, tag=None):
+def load(directory, keep=None, changes=None, seeds=None, tag=None, methods=None):
     """The results files of the set under `directory` (see load_with_paths)."""
-    return [r for r, _ in load_with_paths(directory, keep, changes, seeds, tag)]
+    return [r for r, _ in load_with_paths(directory, keep, changes, seeds, tag, methods)]
 
 
 def runtime(root):

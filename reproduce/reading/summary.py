@@ -71,7 +71,7 @@ def protocol_means(tag, methods, cfg=None):
     if not os.path.isdir(d):
         return {}, ""
     try:
-        rs = resultset.load(d, changes=range(10), seeds=3)
+        rs = resultset.load(d, changes=range(10), seeds=3, methods=methods)     # only its columns' files
     except resultset.Refused:
         return {}, ""
     means = {m: stats.mean_se(xs) for m in methods
