@@ -170,6 +170,15 @@ def _number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def _numbers_or_null(xs):
+    """True when every x of the list xs is a finite number or null (a bool is no number):
+    [_number(x) for x in xs], at C speed (a results set holds ~1.6 million returns)."""
+    kinds = set(map(type, xs))
+    if not kinds <= {float, int, type(None)}:
+        return False
+    return all(map(math.isfinite, [x for x in xs if x is not None] if type(None) in kinds else xs))
+
+
 def _count(x):
     return isinstance(x, int) and not isinstance(x, bool) and x >= 0
 
@@ -227,7 +236,7 @@ def check(r, file=None):
         if key in given and key in r and given[key] != r[key]:
             return f"its {source} say {key} {_shown(given[key])}, the file {_shown(r[key])}"
     returns = r["returns"]
-    if not isinstance(returns, list) or not all(x is None or _number(x) for x in returns):
+    if not isinstance(returns, list) or not _numbers_or_null(returns):
         return f"returns {_shown(returns)} is not a list of numbers (null for a diverged one)"
     if len(returns) != generations:
         return f"it has {len(returns)} returns, its {source} {generations} generations"
