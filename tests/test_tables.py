@@ -360,3 +360,16 @@ def test_a_set_in_progress_is_named_as_incomplete(tmp_path):
     assert verdicts.incomplete(["--changes", "0-1", "--seeds", "1", f"1={tmp_path}"]) == "incomplete (a run in progress?): 1 method columns lack runs, e.g. Case 1 CA 1 of 2"
     assert verdicts.incomplete(["--changes", "0-0", "--seeds", "1", f"1={tmp_path}"]) == ""      # change 0, seed 0: all there
     assert verdicts.incomplete([f"1={tmp_path}"]) == ""                                           # no size declared
+
+
+def test_a_baseline_cell_split_by_its_universal_policy_hand_computed(tmp_path):
+    """stats.by_universal_seed: each universal seed's mean over changes +- its standard
+    error, and how many changes; the cell itself is the mean over changes of the seeds' mean."""
+    values = {0: [10.0, 20.0], 1: [40.0, 60.0]}                   # universal seed -> runs 0, 1
+    for u, xs in values.items():
+        for run, x in enumerate(xs):
+            _result(tmp_path, "robust", run, run + 1000 * u, [x, x], universal_seed=u)
+    rs = resultset.load(str(tmp_path))
+    split = stats.by_universal_seed(rs, "robust")
+    assert split == {0: (15.0, 5.0, 2), 1: (50.0, 10.0, 2)}
+    assert stats.mean_se(stats.per_run(rs, "robust")[0]) == (32.5, 7.5)     # runs (10+40)/2, (20+60)/2

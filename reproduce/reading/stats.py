@@ -143,6 +143,19 @@ def universal_policies(results, method):
     return len({saved_settings(r).get("universal_seed") for r in results if r["metric"] == method})
 
 
+def by_universal_seed(results, method, key=lambda r: r["average_return"]):
+    """{universal seed: (mean, standard error over changes, changes)} of a baseline: its
+    cell split by the universal policy its files start from, to see how far one
+    pre-training moves a cell (each seed's value per change is that change's file)."""
+    seeds = sorted({saved_settings(r).get("universal_seed") for r in results if r["metric"] == method},
+                   key=lambda s: (s is None, s))
+    out = {}
+    for s in seeds:
+        xs = per_run([r for r in results if saved_settings(r).get("universal_seed") == s], method, key)[0]
+        out[s] = (*mean_se(xs), len(xs))
+    return out
+
+
 def seeds_per_change(results, method):
     """'S' when every change of `method` has S seeds, else 'S1-S2' (an unequal set)."""
     counts = {}
