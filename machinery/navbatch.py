@@ -11,7 +11,8 @@ bit for bit (tests/test_speed.py), by construction:
   `step` (numpy's hypot differs from it in the last bit for about 0.6% of arguments);
 - a move is decided here only where it is *surely* free (inside the box by more than
   MARGIN and farther than MARGIN from every shape: the segment's bounding box against
-  the square, the segment's distance to each puddle's centre against its radius) or
+  the square, its start's distance to each puddle's centre against the radius plus the
+  move's length) or
   surely refused (out of the box by more than MARGIN).  Every other move, the ones near
   an edge, is asked of the environment itself (env.blocked), so the rule of each case,
   Case III's puddle rule included, stays envs_nav's.
@@ -46,20 +47,18 @@ def square_free(envs):
 
 
 def puddles_free(envs):
-    """Case III: (p, q, rows) -> True where the move p -> q passes farther than MARGIN
-    from every puddle of envs[rows] (then its new point does too: either puddle rule)."""
+    """Case III: (p, q, rows) -> True where the move p -> q surely keeps farther than MARGIN
+    from every puddle of envs[rows] (then its new point does too: either puddle rule).
+    Cheap and conservative: the segment stays within |q - p| of p, so p farther than
+    r + |q - p| + MARGIN from a centre is clear of that puddle."""
     centres = np.array([env.task[:6].reshape(3, 2) for env in envs])          # (K, 3, 2)
-    reach = (np.array(envs[0].radii) + MARGIN) ** 2                           # (3,)
+    radii = np.array(envs[0].radii) + MARGIN                                  # (3,)
 
     def free(p, q, rows):
-        d = q - p                                                             # (k, 2)
+        d = q - p
         w = centres[rows] - p[:, None]                                        # (k, 3, 2)
-        dd = np.einsum("kj,kj->k", d, d)[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.clip(np.einsum("kcj,kj->kc", w, d) / dd, 0.0, 1.0)
-        t[~(dd[:, 0] > 0)] = 0.0                                              # no move: its point
-        gap = w - t[..., None] * d[:, None]                                   # centre - nearest point
-        return (np.einsum("kcj,kcj->kc", gap, gap) > reach).all(axis=1)
+        reach = np.sqrt(np.einsum("kj,kj->k", d, d))[:, None] + radii        # (k, 3)
+        return np.logical_and.reduce(np.einsum("kcj,kcj->kc", w, w) > reach * reach, axis=1)
     return free
 
 
