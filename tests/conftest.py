@@ -134,7 +134,11 @@ def subprocess_cli(*args, timeout=120):
 
 def pytest_collection_modifyitems(items):
     """The tests on a Ray pool run last, on one Ray started once (ray_session): no pool is
-    forked from this process while Ray's threads run in it."""
+    forked from this process while Ray's threads run in it.  Under pytest-xdist they are
+    one group (--dist loadgroup, pytest.ini), so one worker starts Ray for both."""
+    for item in items:
+        if "ray_session" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("ray"))
     items.sort(key=lambda item: "ray_session" in getattr(item, "fixturenames", ()))
 
 
