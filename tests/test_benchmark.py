@@ -86,3 +86,15 @@ def test_the_split_arithmetic_times_every_share_at_once():
     assert timer.K == 9                                    # 17 episodes over 2 processes: 9 and 8
     seconds, _ = timer()
     assert 0 < seconds < 60 and not multiprocessing.active_children()
+
+
+def test_against_times_two_trees_in_turn_and_refuses_an_unknown_commit(capsys):
+    """reproduce.speed.against HEAD: HEAD's files unpacked beside this checkout, both timed
+    in turn; one row per case and worker count whose ratio is of its own printed times."""
+    from reproduce.speed import against
+    assert against.main(["HEAD", "--workers", "1", "--generations", "1", "--rounds", "1"]) == 0
+    row = capsys.readouterr().out.splitlines()[-1].split()
+    assert row[:2] == ["1", "1"] and float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), rel=0.05, abs=0.02)
+    with pytest.raises(SystemExit) as stop:
+        against.main(["no-such-commit"])
+    assert stop.value.code == 2 and "no commit 'no-such-commit'" in capsys.readouterr().err
