@@ -221,7 +221,7 @@ def test_algorithm_2_chains_theta_star_and_its_behaviour_through_the_changes():
         out = list(nes.iwies(ev, tasks, "n", _HP, 7, hook=lambda k: (lambda g, info: seen.append(info)) if k else None,
                              make_weight_fn=make_weight_fn))
         fs = list(nes.iwies(ev, tasks, "fs", _HP, 7, start=(theta1, b1), hook=lambda k: lambda g, i: seen.append(i)))
-    assert [k for k, *_ in out] == [1, 2]
+    assert [k for k, *_ in out] == [1, 2] and [k for k, *_ in fs] == [1, 2]
     np.testing.assert_array_equal(seen[0]["theta"], theta1)            # change 1 from theta*_1
     np.testing.assert_array_equal(behaviours[0], b1)                    # weighted by b(pi_theta*_1)
     np.testing.assert_array_equal(seen[2]["theta"], out[0][1])         # change 2 from theta*_2
