@@ -56,7 +56,8 @@ def unpack(commit, folder):
         config.fail(f"no commit {commit!r} in this repository")
     archive = subprocess.Popen(["git", "archive", commit], cwd=ROOT, stdout=subprocess.PIPE)
     subprocess.run(["tar", "-x", "-C", folder], stdin=archive.stdout, check=True)
-    archive.wait()
+    if archive.wait() != 0:                     # a partial tree would be timed as the commit
+        config.fail(f"git archive {commit} failed (exit {archive.returncode})")
     return info.stdout.split()
 
 
