@@ -21,19 +21,30 @@ import numpy as np
 
 import nes
 import weights
-from names import BASELINE_NAMES, BASELINES
+from names import BASELINE_NAMES, BASELINES, CASE_DEFAULTS, ROBOTS, TRAIN_VELOCITIES_BEFORE
 
 # ---------------------------------------------------------------- the distributions
 # Pre-training tasks (docs/paper-notes.md, the baselines): Case I goals in U(-0.5, 0.5)^2 (the paper's "same
 # distribution" setting; the discrepancy study trains on the first quadrant), Case II
 # obstacle centres in U(-0.5, 0.5)^2, complex tasks from the environment's own sampler
-# (puddles clear of start and goal), goal velocities in the authors' ranges.
+# (puddles clear of start and goal), goal velocities over the robots' default ranges
+# (names.CASE_DEFAULTS' train_velocities: run.py's --train-velocities).
+def velocity_box(text):
+    """'LO,HI' as the box ((LO,), (HI,)) of a goal velocity drawn from U(LO, HI)."""
+    lo, hi = (float(v) for v in text.split(","))
+    return (lo,), (hi,)
+
+
 TRAIN = {"1": ((-0.5, -0.5), (0.5, 0.5)), "2": ((-0.5, -0.5), (0.5, 0.5)), "3": None,
-         "swimmer": ((0.0,), (0.5,)), "hopper": ((0.3,), (0.7,)), "halfcheetah": ((0.3,), (0.7,))}
+         **{robot: velocity_box(CASE_DEFAULTS[robot]["train_velocities"]) for robot in ROBOTS}}
+TRAIN_BEFORE = {robot: velocity_box(text) for robot, text in TRAIN_VELOCITIES_BEFORE.items()}
 # The authors' env files give each baseline its own range, toggled by hand (a comment names
-# the baseline): where it is not TRAIN's, here.  --train-velocities authors takes these.
-AUTHORS_TRAIN = {"hopper": {"so-cma": ((0.5,), (1.0,))},
-                 "halfcheetah": {"hist": ((0.45,), (0.55,)), "so-cma": ((0.5,), (2.0,))}}
+# the baseline; the active line is U(0.3, 0.7) for Hopper, U(0.45, 0.55) for HalfCheetah):
+# --train-velocities authors takes these.
+AUTHORS_TRAIN = {"swimmer": dict.fromkeys(BASELINES, ((0.0,), (0.5,))),
+                 "hopper": {**dict.fromkeys(BASELINES, ((0.3,), (0.7,))), "so-cma": ((0.5,), (1.0,))},
+                 "halfcheetah": {**dict.fromkeys(BASELINES, ((0.3,), (0.7,))), "hist": ((0.45,), (0.55,)),
+                                 "so-cma": ((0.5,), (2.0,))}}
 FIRST_QUADRANT, THIRD_QUADRANT = ((0.0, 0.0), (0.5, 0.5)), ((-0.5, -0.5), (0.0, 0.0))
 
 # Where SO-CMA searches the feature mu (docs/paper-notes.md, the baselines).
@@ -53,7 +64,7 @@ def train_sampler(case, env, discrepancy=False, box=None):
 
 def authors_train(case, method):
     """The box a baseline's universal policy pre-trains over in the authors' env files."""
-    return AUTHORS_TRAIN.get(case, {}).get(method, TRAIN[case])
+    return AUTHORS_TRAIN[case][method]
 
 
 def discrepancy_tasks(rng, changes):

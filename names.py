@@ -33,6 +33,10 @@ PAPER = {  # the paper's average return over the adaptation generations: Tables 
 # the fraction of the adaptation generations over which 1/rho falls to 0.
 # goal_velocities: how the robots' v_g is drawn (envs_mujoco.Locomotion); the authors' task
 # files are what Table VII comes from.  Navigation has no v_g: its results record "uniform".
+# train_velocities: the range U(LO, HI) of v_g the robots' baselines pre-train their universal
+# policy over.  Hopper's is U(0.5, 1.0), chosen by the like-for-like study (docs/report.md):
+# over it, pre-trained at lr 1e-2, each of Hopper's four baseline cells lands within 1.6-7.5
+# of the paper's at 10 x 3, where U(0.3, 0.7) left them 23-38 below.
 CASE_DEFAULTS = {
     "1": dict(pretrain_generations=200, pretrain_lr=1e-2, generations=200, lr=1e-3,
               rho_n=1 / 10, decay_n=1 / 3, rho_q=1 / 0.5, decay_q=1.0,
@@ -45,14 +49,19 @@ CASE_DEFAULTS = {
               goal_velocities="uniform"),
     "swimmer": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                     rho_n=1 / 5, decay_n=1 / 5, rho_q=1 / 0.5, decay_q=1.0,
-                    goal_velocities="paper"),
+                    goal_velocities="paper", train_velocities="0.0,0.5"),
     "hopper": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                    rho_n=1 / 20, decay_n=1 / 4, rho_q=1 / 0.5, decay_q=1.0,
-                   goal_velocities="paper"),
+                   goal_velocities="paper", train_velocities="0.5,1.0"),
     "halfcheetah": dict(pretrain_generations=500, pretrain_lr=1e-2, generations=200, lr=1e-3,
                         rho_n=1 / 3, decay_n=1 / 4, rho_q=1 / 0.1, decay_q=1.0,
-                        goal_velocities="paper"),
+                        goal_velocities="paper", train_velocities="0.3,0.7"),
 }
+
+# What a robot baseline's file (or cached universal policy) without a train_velocities of its
+# own was pre-trained over: every baseline's range before the setting existed (and Hopper's
+# default before the like-for-like study).
+TRAIN_VELOCITIES_BEFORE = {"swimmer": "0.0,0.5", "hopper": "0.3,0.7", "halfcheetah": "0.3,0.7"}
 
 
 def case_name(case):

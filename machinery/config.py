@@ -47,8 +47,8 @@ class Config:
                                           "the universal policy pre-trains over, U(LO, HI), or authors "
                                           "(the range the authors' env file gives each baseline: Hopper's "
                                           "SO-CMA 0.5,1.0, HalfCheetah's Hist 0.45,0.55 and SO-CMA 0.5,2.0, "
-                                          "the others as the default) (default: 0,0.5 Swimmer, 0.3,0.7 "
-                                          "Hopper and HalfCheetah for every baseline)")
+                                          "the others 0.3,0.7; Swimmer's all 0,0.5) (default, every baseline: "
+                                          "0,0.5 Swimmer, 0.5,1.0 Hopper, 0.3,0.7 HalfCheetah)")
     episode_start: str = arg("varied", "robots: where the fine-tuning episodes start: varied (a new "
                              "initial-state noise each generation, shared by its population) or fixed "
                              "(one start state per run, drawn once, as the authors' forked rollouts; "
@@ -217,6 +217,8 @@ def make(**given):
     elif cfg.pool == "mp":       # independent jobs: no more processes than cores
         cfg.workers = min(cfg.workers, os.cpu_count() or 1)
     validate(cfg)
+    if cfg.train_velocities not in (None, "authors"):      # one spelling per range: 0,1 is 0.0,1.0
+        cfg.train_velocities = train_text(cfg.train_velocities)
     if cfg.delta_rho_n is None:
         cfg.delta_rho_n = 9 * cfg.rho_n / (cfg.decay_n * cfg.generations)
     if cfg.delta_rho_q is None:
@@ -327,6 +329,14 @@ def train_range(text):
     if not (math.isfinite(hi) and 0 <= lo < hi):
         fail(f"--train-velocities must have 0 <= LO < HI, got {text!r}")
     return (lo,), (hi,)
+
+
+def train_text(text):
+    """A range LO,HI as results files record it ('0,1' -> '0.0,1.0'); 'authors' as it is."""
+    if text == "authors":
+        return text
+    (lo,), (hi,) = train_range(text)
+    return f"{lo},{hi}"
 
 
 def methods(metric, compare, baseline, protocol=False):

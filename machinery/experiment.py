@@ -173,7 +173,7 @@ def run_baseline(cfg, method, make_env, record, log):
                    lr=cfg.pretrain_lr, version=1)
         if cfg.case in ROBOTS:        # the distribution it trains over ('paper' draws as 'authors')
             key["velocities"] = {"paper": "authors"}.get(cfg.goal_velocities, cfg.goal_velocities)
-        if box and box != baselines.TRAIN[cfg.case]:     # keys of the default ranges stay as they were
+        if box and box != baselines.TRAIN_BEFORE[cfg.case]:     # keys from before the setting stay as they were
             key["train"] = [box[0][0], box[1][0]]
         key.update(env_key(cfg))
         shapes = dict(theta=method.init_theta(ev.env, np.random.default_rng(0)).shape)

@@ -29,7 +29,7 @@ import numpy as np
 
 from machinery import store
 from machinery.config import DEFAULTS as CONFIG_DEFAULTS
-from names import BASELINES, CASE_DEFAULTS, METHOD_NAMES, ROBOTS
+from names import BASELINES, CASE_DEFAULTS, METHOD_NAMES, ROBOTS, TRAIN_VELOCITIES_BEFORE
 
 FORMAT = 3
 NAME = "case{tag}_{method}_change{change}_seed{seed}.json"
@@ -81,7 +81,22 @@ def settings(cfg, method):
     for key in ("env_seed", "universal_seed"):          # None means: --seed
         if key in out and out[key] is None:
             out[key] = get("seed")
-    return out
+    return with_train_range(out)
+
+
+def with_train_range(settings):
+    """settings with a robot baseline's train_velocities as a range is recorded now: none
+    (a file from before the setting) is the range of then, names.TRAIN_VELOCITIES_BEFORE."""
+    if "train_velocities" in settings and settings.get("case") in ROBOTS:
+        value = settings["train_velocities"]
+        if value is None:
+            settings["train_velocities"] = TRAIN_VELOCITIES_BEFORE[settings["case"]]
+        elif isinstance(value, str) and re.fullmatch(r"[^,]+,[^,]+", value):
+            try:                                        # what does not parse stays as it is: unequal
+                settings["train_velocities"] = ",".join(str(float(v)) for v in value.split(","))
+            except ValueError:
+                pass
+    return settings
 
 
 def saved_settings(r):
@@ -90,7 +105,7 @@ def saved_settings(r):
         return settings(r.get("config", {}), r["metric"])
     added = NOVELTY if r["metric"] in ("n", "mix") else LATER_BASELINE if r["metric"] in BASELINES else ()
     added += tuple(key for key, cases in LATER_CASE.items() if r["settings"].get("case") in cases)
-    return {**{k: DEFAULTS[k] for k in added}, **r["settings"]}
+    return with_train_range({**{k: DEFAULTS[k] for k in added}, **r["settings"]})
 
 
 def differences(saved, current, ignore=()):

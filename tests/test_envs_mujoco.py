@@ -168,6 +168,31 @@ def test_train_velocities_set_the_baselines_distribution_and_their_cache_key(tmp
     assert "universal policy loaded" in run("c", "--train-velocities", "0.8,0.9").stdout
 
 
+def test_the_default_range_is_recorded_and_a_file_without_one_had_the_range_of_then(tmp_path, run_py):
+    """Hopper's baselines pre-train over U(0.5, 1.0) by default (names.CASE_DEFAULTS), recorded
+    as such; a file from before the setting (none recorded) was pre-trained over U(0.3, 0.7)
+    and is read so: a resume at the default refuses it, one at 0.3,0.7 takes it; 0,1 is 0.0,1.0."""
+    from machinery import results
+    run = functools.partial(tiny_robust, run_py, tmp_path)
+    assert run("a").returncode == 0
+    file = tmp_path / "a" / "casehopper_robust_change1_seed0.json"
+    r = json.loads(file.read_text())
+    assert r["settings"]["train_velocities"] == "0.5,1.0" == r["config"]["train_velocities"]
+    del r["settings"]["train_velocities"]                          # as the files of before the setting
+    r["config"].pop("train_velocities")
+    r["digest"] = results.digest(r)
+    file.write_text(json.dumps(r))
+    assert results.saved_settings(r)["train_velocities"] == "0.3,0.7"
+    p = run("a", "--resume")
+    assert p.returncode == 2 and "train_velocities: 0.3,0.7 -> 0.5,1.0" in p.stderr, p.stderr
+    p = run("a", "--resume", "--train-velocities", "0.3,0.7")
+    assert p.returncode == 0 and "universal policy" not in p.stdout, p.stdout + p.stderr   # nothing left to run
+    p = run("c", "--train-velocities", "0,1")
+    with open(tmp_path / "c" / "casehopper_robust_change1_seed0.json") as fh:
+        assert json.load(fh)["settings"]["train_velocities"] == "0.0,1.0"
+    assert results.with_train_range({"case": "hopper", "train_velocities": "0,1"})["train_velocities"] == "0.0,1.0"
+
+
 def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp_path, run_py):
     run = functools.partial(tiny_robust, run_py, tmp_path)
     p = run("a", "--universal-generations", "3")
@@ -184,16 +209,17 @@ def test_universal_generations_set_the_pre_training_length_and_the_cache_key(tmp
 
 def test_authors_train_velocities_are_per_baseline(tmp_path, run_py):
     """--train-velocities authors: each baseline's range as the authors' env files toggle it;
-    where it is the default range, the default's cached universal policy is reused."""
+    where it is an explicit range's (Hopper's Robust: 0.3,0.7), that range's cached universal
+    policy is reused."""
     import baselines
     assert baselines.authors_train("hopper", "so-cma") == ((0.5,), (1.0,))
     assert baselines.authors_train("halfcheetah", "hist") == ((0.45,), (0.55,))
     assert baselines.authors_train("halfcheetah", "so-cma") == ((0.5,), (2.0,))
     for robot, method in (("hopper", "robust"), ("hopper", "hist"), ("halfcheetah", "es-maml"), ("swimmer", "so-cma")):
-        assert baselines.authors_train(robot, method) == baselines.TRAIN[robot]
+        assert baselines.authors_train(robot, method) == baselines.TRAIN_BEFORE[robot]
     run = functools.partial(tiny_robust, run_py, tmp_path)
-    assert run("a").returncode == 0
-    p = run("b", "--train-velocities", "authors")              # Hopper's Robust: the default range
+    assert run("a", "--train-velocities", "0.3,0.7").returncode == 0
+    p = run("b", "--train-velocities", "authors")              # Hopper's Robust: U(0.3, 0.7)
     assert p.returncode == 0 and "universal policy loaded" in p.stdout, p.stdout + p.stderr
     with open(tmp_path / "b" / "casehopper_robust_change1_seed0.json") as fh:
         assert json.load(fh)["settings"]["train_velocities"] == "authors"

@@ -3,22 +3,24 @@
 # Every finished run is a results file and every command resumes (--resume, or the
 # protocol's own), so rerunning this script goes on where it stopped.  Two cores each.
 #   ranges  the baselines' pre-training range and strength, Hopper and HalfCheetah, changes
-#           0-9 x seed 0 (universal seed 0), against the protocol's seed-0 files (U(0.3, 0.7),
-#           lr 1e-2): the authors' per-baseline lines (--train-velocities authors; only the
+#           0-9 x seed 0 (universal seed 0), against the seed-0 files of U(0.3, 0.7) at lr 1e-2
+#           (HalfCheetah: the protocol's; Hopper: like-authors/u0.3-0.7, Table VII's until the
+#           chosen setting replaced them): the authors' per-baseline lines (--train-velocities authors; only the
 #           baselines whose line differs: Hopper SO-CMA, HalfCheetah Hist and SO-CMA), the
 #           authors' lines at their lr 1e-3, and U(0.5, 1.0) (Hopper) / U(0.5, 2.0) (HalfCheetah)
 #   start   FS, CA and the three variants with one start state per run (--episode-start
 #           fixed), the three robots, 10 changes x 3 seeds; then the four baselines with it,
 #           Hopper (over U(0.5, 1.0), the chosen setting) and HalfCheetah, 10 changes x seed 0
-#           (universal seed 0), against the chosen set's and the protocol's seed-0 files
+#           (universal seed 0), against the protocol's seed-0 files
 #   navigation  Tables IV and VI on the authors' navigation tasks (--tasks authors; Case III
 #           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds, all nine methods
 #   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
 #           10 changes x 1 seed, against the protocol's seed-0 files
 #   chosen  the setting the range study picks, at the protocol's 10 changes x 3 seeds with
 #           each seed's own universal policy (three per cell): Hopper's four baselines over
-#           U(0.5, 1.0) at lr 1e-2 (HalfCheetah keeps the default range: its cells are the
-#           protocol's).  Seed 0's universal policies are the range study's (same cache keys)
+#           U(0.5, 1.0) at lr 1e-2 (HalfCheetah keeps U(0.3, 0.7): its cells are the protocol's).
+#           Seed 0's universal policies are the range study's (same cache keys).  Hopper's
+#           default since 2026-12-21: its files moved to results/protocol/casehopper, Table VII's
 # Usage: bash reproduce/recipes/run_like_authors.sh [ranges] [start] [navigation] [torso] [chosen]
 #        (default: ranges start navigation torso, in order)
 set -uo pipefail
