@@ -373,3 +373,16 @@ def test_a_baseline_cell_split_by_its_universal_policy_hand_computed(tmp_path):
     split = stats.by_universal_seed(rs, "robust")
     assert split == {0: (15.0, 5.0, 2), 1: (50.0, 10.0, 2)}
     assert stats.mean_se(stats.per_run(rs, "robust")[0]) == (32.5, 7.5)     # runs (10+40)/2, (20+60)/2
+
+
+def test_a_method_s_files_of_two_cases_are_refused_not_averaged():
+    """run r of Hopper and run r of HalfCheetah are other environment changes: stats.by_change
+    (under every cell) refuses to average them as one."""
+    from reproduce.reading import stats
+
+    def f(case, x):
+        return dict(case=case, metric="robust", seed=0, change=1, discrepancy=False, average_return=x,
+                    settings=dict(case=case, env_seed=0))
+    assert stats.per_run([f("hopper", 1.0), f("hopper", 3.0)], "robust")[0] == [2.0]
+    with pytest.raises(ValueError, match="2 cases"):
+        stats.per_run([f("hopper", 1.0), f("halfcheetah", 3.0)], "robust")

@@ -13,7 +13,7 @@ import itertools
 import numpy as np
 
 import envs_nav
-from machinery.results import saved_settings
+from machinery.results import saved_settings, tag as case_tag
 from names import PAPER
 from reproduce.reading.resultset import Refused, run_key, run_of
 
@@ -122,10 +122,14 @@ def tau_against_paper(results, tag, methods, view="ours", n_boot=2000, seed=0):
 def by_change(results, method, key=lambda r: r["average_return"]):
     """([change, ...], [mean of key over its seeds, ...]) of `method`, sorted by change,
     over the files whose key is a number (a diverged run's is None: see count_diverged)."""
-    runs = {}
+    runs, cases = {}, set()
     for r in results:
         if r["metric"] == method and key(r) is not None:
             runs.setdefault((run_of(r), r.get("change", 1)), []).append(key(r))
+            cases.add(case_tag(r))
+    if len(cases) > 1:                  # run r of two cases is not one environment change
+        raise ValueError(f"{method}'s files are of {len(cases)} cases ({', '.join(sorted(cases))}): "
+                         "one case at a time (resultset.load's tag)")
     keys = sorted(runs)
     return keys, [float(np.mean(runs[k])) for k in keys]
 
