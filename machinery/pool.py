@@ -252,6 +252,12 @@ def stop(pool):
         while p.exitcode is None and time.time() < end:
             time.sleep(0.01)
         p.join(0)
+    # The pool's thread closes its wake-up pipe once it sees the processes gone; at exit the
+    # interpreter writes to that pipe unlocked (CPython 3.11's concurrent.futures), so a
+    # close at the same moment is a traceback after Ctrl-C: let the thread finish here.
+    thread = getattr(pool, "_executor_manager_thread", None)
+    if thread is not None:
+        thread.join(max(0.0, end - time.time()))
 
 
 _make_env, _envs = None, []     # a worker's environment builder and the environments it built

@@ -89,6 +89,17 @@ class Ran:
         self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
 
 
+@pytest.fixture(autouse=True)
+def signal_handlers_restored():
+    """A test that calls run.main (or another command's main) in this process leaves its
+    SIGTERM handler behind (raise KeyboardInterrupt): every test starts with the handlers
+    the one before it found, so one test's handler cannot end another's test process."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+    yield
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
 def exit_status(code):
     """The exit status of a SystemExit(code), as the interpreter gives it."""
     if code is None:
