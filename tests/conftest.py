@@ -143,13 +143,25 @@ def subprocess_cli(*args, timeout=120):
                           text=True, timeout=timeout)
 
 
+# Tests that read the committed results sets through results.read (parsed once a session,
+# above) and reproduce.reading.verdicts (its claims computed once a process): under
+# pytest-xdist one worker runs them all, so the sets are parsed and judged once, not twice.
+COMMITTED = ("test_store.py::test_every_committed_results_file_is_accepted",
+             "test_tables.py::test_the_committed_verdicts_are_what_claims_prints",
+             "test_tables.py::test_the_report_table_has_a_row_per_claim_and_the_readme_a_line_per_set",
+             "test_escape.py::test_the_committed_escape_files_stay_readable")
+
+
 def pytest_collection_modifyitems(items):
     """The tests on a Ray pool run last, on one Ray started once (ray_session): no pool is
     forked from this process while Ray's threads run in it.  Under pytest-xdist they are
-    one group (--dist loadgroup, pytest.ini), so one worker starts Ray for both."""
+    one group (--dist loadgroup, pytest.ini), so one worker starts Ray for both; the
+    COMMITTED tests are another group."""
     for item in items:
         if "ray_session" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group("ray"))
+        elif item.nodeid.split("/")[-1] in COMMITTED:
+            item.add_marker(pytest.mark.xdist_group("committed"))
     items.sort(key=lambda item: "ray_session" in getattr(item, "fixturenames", ()))
 
 

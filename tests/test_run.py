@@ -258,7 +258,8 @@ def test_novelty_ref_new_runs_is_recorded_and_old_files_stay_valid(tmp_path, run
 
 def test_every_command_in_the_docs_exists_and_answers_help():
     """README, EXERCISES.md and docs/ name commands a reader types: each script exists, and
-    each Python command answers --help with exit status 0 (its arguments checked, no work)."""
+    each Python command answers --help with exit status 0 (its arguments checked, no work),
+    each in a process of its own (HELP_EACH)."""
     import re
     texts = [open(os.path.join(ROOT, f)).read() for f in
              ["README.md", "EXERCISES.md", *glob.glob("docs/*.md", root_dir=ROOT)]]
@@ -270,12 +271,48 @@ def test_every_command_in_the_docs_exists_and_answers_help():
     assert "reproduce.reading.tables" in modules and "exercises.check" in modules and "run.py" in scripts
     missing = [s for s in scripts if not os.path.isfile(os.path.join(ROOT, s))]
     assert not missing, missing
-    procs = {m: subprocess.Popen([sys.executable, *(["-m", m] if m in modules else [m]), "--help"], cwd=ROOT,
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for m in modules + [s for s in scripts if s.endswith(".py")]}
-    failed = {m: p.communicate(timeout=120)[1][-300:] for m, p in procs.items()}
-    failed = {m: err for m, err in failed.items() if procs[m].returncode != 0}
-    assert not failed, failed
+    commands = modules + [s for s in scripts if s.endswith(".py")]
+    p = subprocess.run([sys.executable, "-c", HELP_EACH, *commands], cwd=ROOT, capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    statuses = dict(line.split(" ", 1)[::-1] for line in p.stdout.splitlines() if line.strip())
+    assert sorted(statuses) == sorted(commands), p.stdout
+    failed = {m: status for m, status in statuses.items() if status != "0"}
+    assert not failed, (failed, p.stderr[-2000:])
+
+
+# Each command of the docs with --help, in a process of its own forked from one that has
+# imported the libraries most of them import (numpy, matplotlib): each child runs the
+# command as `python -m NAME --help` (or `python FILE --help`) would, from its own
+# imports of this project's modules, without paying the interpreter's start 17 times.
+# One after another; prints "STATUS NAME" per command; the children's output goes to stderr.
+HELP_EACH = """
+import os, runpy, sys, traceback
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot, numpy  # noqa: F401
+for name in sys.argv[1:]:
+    sys.stdout.flush(); sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        os.dup2(2, 1)
+        sys.argv = [name, "--help"]
+        try:
+            if name.endswith(".py"):
+                sys.path[0] = os.path.dirname(os.path.abspath(name))
+                runpy.run_path(name, run_name="__main__")
+            else:
+                runpy.run_module(name, run_name="__main__", alter_sys=True)
+            code = 0
+        except SystemExit as stop:
+            code = stop.code if isinstance(stop.code, int) else 0 if stop.code is None else 1
+        except BaseException:
+            traceback.print_exc()
+            code = 1
+        sys.stdout.flush(); sys.stderr.flush()
+        os._exit(code)
+    print(os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]), name, flush=True)
+"""
 
 
 def test_the_python_snippets_in_the_docs_run_on_the_committed_results():

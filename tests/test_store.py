@@ -288,3 +288,13 @@ def test_a_full_standard_output_does_not_stop_the_run(tmp_path):
     assert "run.py: warning: cannot write to standard output (No space left on device)" in p.stderr
     assert results.read(str(tmp_path / "case1_ca_change1_seed0.json"), repair=False) is not None
     assert (tmp_path / "case1_ca_seed0.png").exists() and _no_temporary(tmp_path)
+
+
+def test_the_tests_grouped_to_read_the_committed_sets_once_exist():
+    """conftest.COMMITTED names tests by module and function: a rename would drop one out
+    of its group silently (slower, never wrong); this names it."""
+    import importlib
+    from conftest import COMMITTED
+    for nodeid in COMMITTED:
+        module, name = nodeid.split("::")
+        assert hasattr(importlib.import_module(module.removesuffix(".py")), name), nodeid
