@@ -291,10 +291,16 @@ def ray_pool(processes, initializer=None, initargs=()):
         if os.environ.get("RAY_ADDRESS"):
             ray.init(runtime_env={"working_dir": here, "excludes": [".git", "results", "runs"]},
                      log_to_driver=False)
-        else:
-            path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
-            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                     runtime_env={"env_vars": {"PYTHONPATH": path}})    # the actors import nes
+        else:                # the actors import nes: the local Ray's processes, and so its
+            old = os.environ.get("PYTHONPATH")      # workers, start with the repository on the path
+            os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (here, old) if p)
+            try:             # (not a runtime_env: its set-up processes cost ~1 s an actor pool)
+                ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
+            finally:
+                if old is None:
+                    del os.environ["PYTHONPATH"]
+                else:
+                    os.environ["PYTHONPATH"] = old
     return Pool(processes, initializer=initializer, initargs=initargs)
 
 
