@@ -8,10 +8,10 @@
 #           chosen setting replaced them): the authors' per-baseline lines (--train-velocities authors; only the
 #           baselines whose line differs: Hopper SO-CMA, HalfCheetah Hist and SO-CMA), the
 #           authors' lines at their lr 1e-3, and U(0.5, 1.0) (Hopper) / U(0.5, 2.0) (HalfCheetah)
-#   start   FS, CA and the three variants with one start state per run (--episode-start
-#           fixed), the three robots, 10 changes x 3 seeds; then the four baselines with it,
-#           Hopper (over U(0.5, 1.0), the chosen setting) and HalfCheetah, 10 changes x seed 0
-#           (universal seed 0), against the protocol's seed-0 files
+#   start   one start state per run (--episode-start fixed): the four baselines, Hopper (over
+#           U(0.5, 1.0), the chosen setting) and HalfCheetah, 10 changes x seed 0 (universal
+#           seed 0), against the protocol's seed-0 files; then FS, CA and the three variants,
+#           the three robots, 10 changes x 3 seeds
 #   navigation  Tables IV and VI on the authors' navigation tasks (--tasks authors; Case III
 #           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds, all nine methods
 #   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
@@ -47,18 +47,19 @@ for set in ${@:-ranges start navigation torso}; do
       baselines hopper ranges/authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1
       baselines halfcheetah ranges/authors-lr1e-3 all --train-velocities authors --pretrain-lr 1e-3 || exit 1 ;;
     start)
-      for robot in swimmer hopper halfcheetah; do
-        log "$robot --metric all --episode-start fixed, 10 x 3" $D/start/run.log
-        nice python run.py --case $robot --metric all --runs 10 --seeds 3 --episode-start fixed --workers 2 \
-          --out $D/start >> $D/start/run.log 2>&1 || exit 1
-      done
+      # the baselines first (they answer whether the start moves their cells, in under an hour)
       mkdir -p $D/start/baselines/cache     # the universal policies do not depend on the start: reuse them
       for f in $D/ranges/u0.5-1.0/cache/universal-*-casehopper-*.npz $D/ranges/authors/cache/universal-so-cma-casehopper-*.npz \
                results/protocol/cache/universal-*-casehalfcheetah-*.npz; do
         [ -e "$f" ] && cp -n "$f" $D/start/baselines/cache/
       done
       baselines hopper start/baselines all --episode-start fixed --train-velocities 0.5,1.0 || exit 1
-      baselines halfcheetah start/baselines all --episode-start fixed || exit 1 ;;
+      baselines halfcheetah start/baselines all --episode-start fixed || exit 1
+      for robot in swimmer hopper halfcheetah; do
+        log "$robot --metric all --episode-start fixed, 10 x 3" $D/start/run.log
+        nice python run.py --case $robot --metric all --runs 10 --seeds 3 --episode-start fixed --workers 2 \
+          --out $D/start >> $D/start/run.log 2>&1 || exit 1
+      done ;;
     navigation)
       log "--table 4 --tasks authors, 10 x 3" results/navigation/authors-tasks/run.log
       nice python run.py --table 4 --tasks authors --workers 2 --out results/navigation/authors-tasks \
