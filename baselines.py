@@ -21,7 +21,7 @@ import numpy as np
 
 import nes
 import weights
-from names import BASELINE_NAMES, BASELINES, CASE_DEFAULTS, ROBOTS, TRAIN_VELOCITIES_BEFORE
+from names import BASELINE_NAMES, BASELINES, CASE_DEFAULTS, ROBOTS, TRAIN_VELOCITIES_BEFORE, velocity_range
 
 # ---------------------------------------------------------------- the distributions
 # Pre-training tasks (docs/paper-notes.md, the baselines): Case I goals in U(-0.5, 0.5)^2 (the paper's "same
@@ -31,7 +31,7 @@ from names import BASELINE_NAMES, BASELINES, CASE_DEFAULTS, ROBOTS, TRAIN_VELOCI
 # (names.CASE_DEFAULTS' train_velocities: run.py's --train-velocities).
 def velocity_box(text):
     """'LO,HI' as the box ((LO,), (HI,)) of a goal velocity drawn from U(LO, HI)."""
-    lo, hi = (float(v) for v in text.split(","))
+    lo, hi = velocity_range(text)
     return (lo,), (hi,)
 
 

@@ -64,6 +64,18 @@ CASE_DEFAULTS = {
 TRAIN_VELOCITIES_BEFORE = {"swimmer": "0.0,0.5", "hopper": "0.3,0.7", "halfcheetah": "0.3,0.7"}
 
 
+def velocity_range(text):
+    """'LO,HI' (a --train-velocities range U(LO, HI)) as the floats (LO, HI); ValueError when
+    it is not two numbers."""
+    lo, hi = (float(v) for v in text.split(","))
+    return lo, hi
+
+
+def velocity_text(text):
+    """A range 'LO,HI' as results files spell it: '0,1' -> '0.0,1.0' (ValueError as above)."""
+    return "{},{}".format(*velocity_range(text))
+
+
 def case_name(case):
     """'Case 1', 'Hopper', ...; '1-disc' (a results file's Table III column) is 'Case 1, discrepancy'."""
     if case.endswith("-disc"):

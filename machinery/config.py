@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import weights
-from names import BASELINES, CASE_DEFAULTS, METRICS, ROBOTS
+from names import BASELINES, CASE_DEFAULTS, METRICS, ROBOTS, velocity_range, velocity_text
 
 
 def per_case(help):
@@ -323,7 +323,7 @@ def train_range(text):
     if text == "authors":
         return text
     try:
-        lo, hi = (float(v) for v in text.split(","))
+        lo, hi = velocity_range(text)
     except ValueError:
         fail(f"--train-velocities must be LO,HI (two numbers) or authors, got {text!r}")
     if not (math.isfinite(hi) and 0 <= lo < hi):
@@ -335,8 +335,8 @@ def train_text(text):
     """A range LO,HI as results files record it ('0,1' -> '0.0,1.0'); 'authors' as it is."""
     if text == "authors":
         return text
-    (lo,), (hi,) = train_range(text)
-    return f"{lo},{hi}"
+    train_range(text)                                   # fails on anything but LO,HI, 0 <= LO < HI
+    return velocity_text(text)
 
 
 def methods(metric, compare, baseline, protocol=False):

@@ -29,7 +29,7 @@ import numpy as np
 
 from machinery import store
 from machinery.config import DEFAULTS as CONFIG_DEFAULTS
-from names import BASELINES, CASE_DEFAULTS, METHOD_NAMES, ROBOTS, TRAIN_VELOCITIES_BEFORE
+from names import BASELINES, CASE_DEFAULTS, METHOD_NAMES, ROBOTS, TRAIN_VELOCITIES_BEFORE, velocity_text
 
 FORMAT = 3
 NAME = "case{tag}_{method}_change{change}_seed{seed}.json"
@@ -91,9 +91,9 @@ def with_train_range(settings):
         value = settings["train_velocities"]
         if value is None:
             settings["train_velocities"] = TRAIN_VELOCITIES_BEFORE[settings["case"]]
-        elif isinstance(value, str) and re.fullmatch(r"[^,]+,[^,]+", value):
+        elif isinstance(value, str) and value != "authors":
             try:                                        # what does not parse stays as it is: unequal
-                settings["train_velocities"] = ",".join(str(float(v)) for v in value.split(","))
+                settings["train_velocities"] = velocity_text(value)
             except ValueError:
                 pass
     return settings
