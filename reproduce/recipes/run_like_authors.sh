@@ -12,8 +12,9 @@
 #           U(0.5, 1.0), the chosen setting) and HalfCheetah, 10 changes x seed 0 (universal
 #           seed 0), against the protocol's seed-0 files; then FS, CA and the three variants,
 #           the three robots, 10 changes x 3 seeds
-#   navigation  Tables IV and VI on the authors' navigation tasks (--tasks authors; Case III
-#           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds, all nine methods
+#   navigation  Tables IV, II and VI on the authors' navigation tasks (--tasks authors; Case III
+#           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds: all nine
+#           methods on each case (Table II: the baselines of Cases I and II)
 #   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
 #           10 changes x 1 seed, against the protocol's seed-0 files
 #   chosen  the setting the range study picks, at the protocol's 10 changes x 3 seeds with
@@ -63,6 +64,9 @@ for set in ${@:-ranges start navigation torso}; do
     navigation)
       log "--table 4 --tasks authors, 10 x 3" results/navigation/authors-tasks/run.log
       nice python run.py --table 4 --tasks authors --workers 2 --out results/navigation/authors-tasks \
+        >> results/navigation/authors-tasks/run.log 2>&1 || exit 1
+      log "--table 2 --tasks authors, 10 x 3" results/navigation/authors-tasks/run.log
+      nice python run.py --table 2 --tasks authors --workers 2 --out results/navigation/authors-tasks \
         >> results/navigation/authors-tasks/run.log 2>&1 || exit 1
       log "--table 6 --tasks authors --puddle-rule point, 10 x 3" results/navigation/authors-tasks/run.log
       nice python run.py --table 6 --tasks authors --puddle-rule point --workers 2 \
