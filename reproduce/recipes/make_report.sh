@@ -10,9 +10,11 @@
 #   selection    changes 0-48 x seed 0   (Cases I and II; Case II again at 500 generations)
 #   Table VII    the robots at the paper's velocities, changes 0-9 x 3 seeds
 #   earlier      the robots at the authors' velocity distribution, 10 x 1
+#   authors' tasks  Tables IV, II and VI on the authors' navigation tasks, 10 x 3
+#                (results/navigation/authors-tasks: run_like_authors.sh navigation)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-p=results/protocol; a=results/locomotion/authors-10x1; out=results/report
+p=results/protocol; a=results/locomotion/authors-10x1; n=results/navigation/authors-tasks/protocol; out=results/report
 mkdir -p "$out"
 c1="1=$p/case1"; c2="2=$p/case2"; c3="3=$p/case3"; disc="1-disc=$p/case1-disc"
 robots="swimmer=$p/caseswimmer hopper=$p/casehopper halfcheetah=$p/casehalfcheetah"
@@ -49,6 +51,15 @@ table() {  # table N FLAGS TAG=DIR ...: the command, then its table
   echo "all of ours: one column)."
   if [[ -d $p/caseswimmer && -d $p/casehopper && -d $p/casehalfcheetah ]]; then table 7 "$dev" $robots
   else echo; echo "(not run yet: \`bash reproduce/recipes/run_protocol.sh 7\`)"; fi
+  echo; echo "## On the authors' navigation tasks, changes 0-9 x 3 seeds"
+  echo; echo "Run r takes row r of the authors' tasks.npy and their M_1 (--tasks authors); Case III also"
+  echo "their puddle rule (--puddle-rule point). Ours, on drawn tasks, are the development set above."
+  if [[ -d $n/case1 && -d $n/case2 && -d $n/case3 ]]; then
+    for t in "4 1=$n/case1 2=$n/case2" "2 1=$n/case1 2=$n/case2" "6 3=$n/case3"; do
+      set -- $t; k=$1; shift
+      echo; echo "### Table $k, the authors' tasks"; table "$k" "$dev" "$@"
+    done
+  else echo; echo "(not run yet: \`bash reproduce/recipes/run_like_authors.sh navigation\`)"; fi
   echo; echo "## Table VII, the earlier set: the authors' velocity distribution, changes 0-9 x 1 seed"
   table 7 "" $earlier
   echo; echo "## Table 5"; echo
