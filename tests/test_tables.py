@@ -339,11 +339,18 @@ def test_the_report_table_has_a_row_per_claim_and_the_readme_a_line_per_set():
     text = verdicts.table()
     assert "| claim | development (0-9 x 3) | held-out (10-19 x 3) |" in text
     row = [line for line in text.splitlines() if line.startswith("| Case 1: IW-IES-Mix has the best")][0]
-    assert row.count("|") == 4 and all(v in {"HELD", "NOT HELD", "UNDECIDED"}
-                                       for v in (cell.split(":")[0].strip() for cell in row.split("|")[2:4]))
+    navigation = [args for _, group, _, args in verdicts.SETS if group == "navigation"]
+    cells = [cell.strip() for cell in row.split("|")[2:-1]]
+    assert len(cells) == len(navigation)     # a column per navigation set, each a verdict or not run yet
+    for cell, args in zip(cells, navigation):
+        ran = verdicts.collected(args) is not None
+        assert (cell.split(":")[0] in {"HELD", "NOT HELD", "UNDECIDED"}) if ran else cell == verdicts.NOT_RUN, cell
+    assert all(cell.split(":")[0] in {"HELD", "NOT HELD", "UNDECIDED"} for cell in cells[:2])   # development, held-out
     lines = [line for line in verdicts.summary().splitlines() if line.startswith("- ")]
     assert len(lines) == len(verdicts.SETS)
     for line in lines:                       # the three counts add up to the claims of the set
+        if line.endswith(verdicts.NOT_RUN):
+            continue
         m = re.search(r"(\d+) HELD, (\d+) NOT HELD, (\d+) UNDECIDED of (\d+) claims", line)
         assert m and sum(map(int, m.groups()[:3])) == int(m.group(4)), line
     assert "docs/report.md#how-a-verdict-is-decided" in verdicts.summary()

@@ -7,7 +7,8 @@ on each committed result set, between marked lines.
 
 Each set is one claims.py command (SETS): the development set (changes 0-9 x 3 seeds: the
 runs every default and remedy was chosen on), the held-out set (changes 10-19 x 3 seeds:
-no default was chosen on them), the robots on the paper's velocities, and the robots on
+no default was chosen on them), the authors' navigation tasks (changes 0-9 x 3 seeds on
+their tasks.npy rows), the robots on the paper's velocities, and the robots on
 the authors' velocity distribution (10 x 1, the earlier set).  A set with no results files
 yet is named as such; one that lacks some of its runs (in progress) says so (incomplete).
 docs/report.md gets every line claims.py prints (block); README.md a summary (summary):
@@ -25,6 +26,7 @@ from reproduce.reading import claims, resultset
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 P, A = "results/protocol", "results/locomotion/authors-10x1"
+N = "results/navigation/authors-tasks/protocol"
 NAV = [f"1={P}/case1", f"2={P}/case2", f"3={P}/case3"]
 ROBOTS = [f"{r}={P}/case{r}" for r in ("swimmer", "hopper", "halfcheetah")]
 # (title, the summary's group, its column there, claims.py's arguments)
@@ -34,6 +36,8 @@ SETS = [
      ["--changes", "0-9", "--seeds", "3", *NAV, f"1-disc={P}/case1-disc", f"table5={P}/table5"]),
     ("Held-out set: changes 10-19 x 3 seeds (no default was chosen on them before they ran; what was read after: docs/report.md, The held-out set)",
      "navigation", "held-out (10-19 x 3)", ["--changes", "10-19", "--seeds", "3", *NAV]),
+    ("The authors' navigation tasks: changes 0-9 x 3 seeds (--tasks authors: run r takes row r of their tasks.npy and their M_1; Case III also their puddle rule, --puddle-rule point)",
+     "navigation", "authors' tasks (0-9 x 3)", ["--changes", "0-9", "--seeds", "3", *(a.replace(P, N) for a in NAV)]),
     ("The robots at the paper's velocities: changes 0-9 x 3 seeds (Table VII's set)",
      "robots", "paper's velocities (0-9 x 3, development)", ["--changes", "0-9", "--seeds", "3", *ROBOTS]),
     ("The robots at the authors' velocity distribution: changes 0-9 x 1 seed (the earlier set)",
