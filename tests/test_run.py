@@ -150,10 +150,13 @@ def test_ctrl_c_stops_cleanly_leaving_no_worker(tmp_path):
     proc.stdout.readline()                                   # the first generation has run
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
-    time.sleep(0.5)
-    left = subprocess.run(["pgrep", "-f", out], capture_output=True, text=True).stdout
-    assert left == ""
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, (proc.returncode, err)
+    for _ in range(50):      # a worker the same Ctrl-C reached may take a moment to die on a loaded machine
+        left = subprocess.run(["pgrep", "-af", out], capture_output=True, text=True).stdout
+        if not left:
+            break
+        time.sleep(0.1)
+    assert left == "", left
 
 
 BASELINE_TINY = ["--generations", "3", "--pop", "4", "--horizon", "20", "--quiet"]
