@@ -367,6 +367,12 @@ def test_a_set_in_progress_is_named_as_incomplete(tmp_path):
     assert verdicts.incomplete(["--changes", "0-1", "--seeds", "1", f"1={tmp_path}"]) == "incomplete (a run in progress?): 1 method columns lack runs, e.g. Case 1 CA 1 of 2"
     assert verdicts.incomplete(["--changes", "0-0", "--seeds", "1", f"1={tmp_path}"]) == ""      # change 0, seed 0: all there
     assert verdicts.incomplete([f"1={tmp_path}"]) == ""                                           # no size declared
+    missing = ["--changes", "0-0", "--seeds", "1", f"1={tmp_path}", f"3={tmp_path / 'not-yet'}"]   # a column not made yet
+    assert verdicts.incomplete(missing) == "incomplete (a run in progress?): Case 3 not run yet"
+    missing[1] = "0-1"
+    assert verdicts.incomplete(missing) == ("incomplete (a run in progress?): Case 3 not run yet; "
+                                            "1 method columns lack runs, e.g. Case 1 CA 1 of 2")
+    assert verdicts.incomplete(["--changes", "0-0", "--seeds", "1", f"3={tmp_path / 'not-yet'}"]) == ""   # none run: said as such
 
 
 def test_a_baseline_cell_split_by_its_universal_policy_hand_computed(tmp_path):

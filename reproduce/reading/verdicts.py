@@ -85,26 +85,31 @@ def collected(args):
 @once
 @at_root
 def incomplete(args):
-    """'' for a set that is complete, else a note naming what is missing: per column and
-    method present, the (change, seed) runs of --changes x --seeds it lacks (a set in
-    progress is not presented as the whole; sets without --changes/--seeds: '')."""
+    """'' for a set that is complete, else a note naming what is missing: a column whose
+    directory is not there yet, and per column and method present, the (change, seed) runs
+    of --changes x --seeds it lacks (a set in progress is not presented as the whole; sets
+    without --changes/--seeds: '')."""
     if "--changes" not in args or "--seeds" not in args:
         return ""
     lo, hi = map(int, args[args.index("--changes") + 1].split("-"))
     seeds = int(args[args.index("--seeds") + 1])
-    short = []
-    for tag, d in (a.split("=", 1) for a in args if "=" in a and not a.startswith("table5=")):
+    absent, short = [], []
+    columns = [a.split("=", 1) for a in args if "=" in a and not a.startswith("table5=")]
+    for tag, d in columns:
         if not os.path.isdir(d):
+            absent.append(case_name(tag))
             continue
         rs = resultset.load(d, changes=range(lo, hi + 1), seeds=seeds)
         for m in METHOD_NAMES:
             n = len({resultset.run_key(r) for r in rs if r["metric"] == m})
             if 0 < n < (hi - lo + 1) * seeds:
                 short.append(f"{case_name(tag)} {METHOD_NAMES[m]} {n} of {(hi - lo + 1) * seeds}")
-    if not short:
+    if len(absent) == len(columns) or not absent and not short:    # nothing run yet is said as such elsewhere
         return ""
-    return (f"incomplete (a run in progress?): {len(short)} method columns lack runs, e.g. "
-            + "; ".join(short[:3]))
+    notes = [f"{', '.join(absent)} not run yet"] if absent else []
+    if short:
+        notes.append(f"{len(short)} method columns lack runs, e.g. " + "; ".join(short[:3]))
+    return "incomplete (a run in progress?): " + "; ".join(notes)
 
 
 def claims_of(args):
