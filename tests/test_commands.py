@@ -256,6 +256,17 @@ def test_verdicts_name_a_bad_file_once_and_refuse_a_mixed_set_in_one_line(tmp_pa
                                            "(generations: 3 vs 2)"), err
 
 
+def test_a_set_in_progress_says_so_in_the_readme_line_too(tmp_path, monkeypatch):
+    a_set(tmp_path / "set")
+    _verdicts_root(tmp_path, monkeypatch, "set")
+    monkeypatch.setattr(verdicts, "SETS", [
+        ("whole", "navigation", "whole", ["--changes", "0-2", "--seeds", "1", "1=set"]),
+        ("half", "navigation", "half", ["--changes", "0-2", "--seeds", "1", "1=set", "3=not-yet"])])
+    whole, half = [line for line in verdicts.summary().splitlines() if line.startswith("- ")]
+    assert whole.endswith("cells agree with the paper's"), whole
+    assert half.endswith("cells agree with the paper's (incomplete (a run in progress?): Case 3 not run yet)"), half
+
+
 def test_verdicts_interrupted_is_one_line_and_exit_130(monkeypatch, capsys):
     def interrupted():
         raise KeyboardInterrupt

@@ -136,7 +136,8 @@ def block():
 
 def summary():
     """README.md's block, markers included: per set one line, how many claims each verdict
-    and how many cells agree with the paper's; the tables are docs/report.md's (table)."""
+    and how many cells agree with the paper's (and what it lacks, a set in progress); the
+    tables are docs/report.md's (table)."""
     parts = [BEGIN, ""]
     for _, group, column, args in SETS:
         c = collected(args)
@@ -146,8 +147,10 @@ def summary():
         counts = [sum(claims.VERDICT[v] == word for _, v, _ in c.entries) for word in ("HELD", "NOT HELD", "UNDECIDED")]
         agree = sum(len(a) for _, a, _ in c.cells)
         total = sum(len(a) + len(d) for _, a, d in c.cells)
+        note = incomplete(args)
         parts.append(f"- {GROUPS[group].split(':')[0]}, {column}: {counts[0]} HELD, {counts[1]} NOT HELD, "
-                     f"{counts[2]} UNDECIDED of {len(c.entries)} claims; {agree} of {total} cells agree with the paper's")
+                     f"{counts[2]} UNDECIDED of {len(c.entries)} claims; {agree} of {total} cells agree with the paper's"
+                     + (f" ({note})" if note else ""))
     parts += ["", "Each claim, its verdict and the comparison that decides it: "
               "[docs/report.md](docs/report.md#how-a-verdict-is-decided)."]
     return "\n".join(parts + ["", END])
