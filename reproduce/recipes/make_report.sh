@@ -54,12 +54,13 @@ table() {  # table N FLAGS TAG=DIR ...: the command, then its table
   echo; echo "## On the authors' navigation tasks, changes 0-9 x 3 seeds"
   echo; echo "Run r takes row r of the authors' tasks.npy and their M_1 (--tasks authors); Case III also"
   echo "their puddle rule (--puddle-rule point). Ours, on drawn tasks, are the development set above."
-  if [[ -d $n/case1 && -d $n/case2 && -d $n/case3 ]]; then
-    for t in "4 1=$n/case1 2=$n/case2" "2 1=$n/case1 2=$n/case2" "6 3=$n/case3"; do
-      set -- $t; k=$1; shift
-      echo; echo "### Table $k, the authors' tasks"; table "$k" "$dev" "$@"
-    done
-  else echo; echo "(not run yet: \`bash reproduce/recipes/run_like_authors.sh navigation\`)"; fi
+  # each table once its first files are in (a cell says how many runs it has: R x S)
+  for t in "4 case1/case1_qu 1=$n/case1 2=$n/case2" "2 case1/case1_robust 1=$n/case1 2=$n/case2" "6 case3/case3_mix 3=$n/case3"; do
+    set -- $t; k=$1 first=$2; shift 2
+    echo; echo "### Table $k, the authors' tasks"
+    if compgen -G "$n/${first}_change*.json" > /dev/null; then table "$k" "$dev" "$@"
+    else echo; echo "(not run yet: \`bash reproduce/recipes/run_like_authors.sh navigation\`)"; fi
+  done
   echo; echo "## Table VII, the earlier set: the authors' velocity distribution, changes 0-9 x 1 seed"
   table 7 "" $earlier
   echo; echo "## Table 5"; echo
