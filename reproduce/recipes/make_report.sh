@@ -14,7 +14,7 @@
 #                (results/navigation/authors-tasks: run_like_authors.sh navigation)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-p=results/protocol; a=results/locomotion/authors-10x1; n=results/navigation/authors-tasks/protocol; out=results/report
+p=results/protocol; a=results/locomotion/authors-10x1; tasks=results/navigation/authors-tasks/protocol; out=results/report
 mkdir -p "$out"
 c1="1=$p/case1"; c2="2=$p/case2"; c3="3=$p/case3"; disc="1-disc=$p/case1-disc"
 robots="swimmer=$p/caseswimmer hopper=$p/casehopper halfcheetah=$p/casehalfcheetah"
@@ -55,10 +55,10 @@ table() {  # table N FLAGS TAG=DIR ...: the command, then its table
   echo; echo "Run r takes row r of the authors' tasks.npy and their M_1 (--tasks authors); Case III also"
   echo "their puddle rule (--puddle-rule point). Ours, on drawn tasks, are the development set above."
   # each table once its first files are in (a cell says how many runs it has: R x S)
-  for t in "4 case1/case1_qu 1=$n/case1 2=$n/case2" "2 case1/case1_robust 1=$n/case1 2=$n/case2" "6 case3/case3_mix 3=$n/case3"; do
+  for t in "4 case1/case1_qu 1=$tasks/case1 2=$tasks/case2" "2 case1/case1_robust 1=$tasks/case1 2=$tasks/case2" "6 case3/case3_mix 3=$tasks/case3"; do
     set -- $t; k=$1 first=$2; shift 2
     echo; echo "### Table $k, the authors' tasks"
-    if compgen -G "$n/${first}_change*.json" > /dev/null; then table "$k" "$dev" "$@"
+    if compgen -G "$tasks/${first}_change*.json" > /dev/null; then table "$k" "$dev" "$@"
     else echo; echo "(not run yet: \`bash reproduce/recipes/run_like_authors.sh navigation\`)"; fi
   done
   echo; echo "## Table VII, the earlier set: the authors' velocity distribution, changes 0-9 x 1 seed"
