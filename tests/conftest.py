@@ -147,8 +147,8 @@ def subprocess_cli(*args, timeout=120):
 # above) and reproduce.reading.verdicts (its claims computed once a process): under
 # pytest-xdist one worker runs them all, so the sets are parsed and judged once, not twice.
 COMMITTED = ("test_store.py::test_every_committed_results_file_is_accepted",
-             "test_tables.py::test_the_committed_verdicts_are_what_claims_prints",
-             "test_tables.py::test_the_report_table_has_a_row_per_claim_and_the_readme_a_line_per_set",
+             "test_verdicts.py::test_the_committed_verdicts_are_what_claims_prints",
+             "test_verdicts.py::test_the_report_table_has_a_row_per_claim_and_the_readme_a_line_per_set",
              "test_escape.py::test_the_committed_escape_files_stay_readable")
 
 

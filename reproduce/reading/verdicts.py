@@ -3,7 +3,7 @@ on each committed result set, between marked lines.
 
     python -m reproduce.reading.verdicts            # print the block
     python -m reproduce.reading.verdicts --write    # put it into README.md and docs/report.md (make_report.sh does)
-    python -m reproduce.reading.verdicts --check    # exit 1 if either file's block differs (tests/test_tables.py)
+    python -m reproduce.reading.verdicts --check    # exit 1 if either file's block differs (tests/test_verdicts.py)
 
 Each set is one claims.py command (SETS): the development set (changes 0-9 x 3 seeds: the
 runs every default and remedy was chosen on), the held-out set (changes 10-19 x 3 seeds:
