@@ -104,7 +104,7 @@ def incomplete(args):
             n = len({resultset.run_key(r) for r in rs if r["metric"] == m})
             if 0 < n < (hi - lo + 1) * seeds:
                 short.append(f"{case_name(tag)} {METHOD_NAMES[m]} {n} of {(hi - lo + 1) * seeds}")
-    if len(absent) == len(columns) or not absent and not short:    # nothing run yet is said as such elsewhere
+    if len(absent) == len(columns) or (not absent and not short):    # nothing run yet is said as such elsewhere
         return ""
     notes = [f"{', '.join(absent)} not run yet"] if absent else []
     if short:
