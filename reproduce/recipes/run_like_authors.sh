@@ -15,6 +15,9 @@
 #   navigation  Tables IV, II and VI on the authors' navigation tasks (--tasks authors; Case III
 #           also with their puddle rule, --puddle-rule point), 10 changes x 3 seeds: all nine
 #           methods on each case (Table II: the baselines of Cases I and II)
+#   puddle  the puddle rule alone: Case III's FS, CA and the three variants on the authors' tasks
+#           with our puddle rule (segment), 10 changes x 3 seeds, beside Table VI's files there
+#           (--puddle-rule point), into results/navigation/authors-tasks/segment
 #   torso   HalfCheetah's five IW-IES methods with the authors' torso position (--torso xpos),
 #           10 changes x 1 seed, against the protocol's seed-0 files
 #   chosen  the setting the range study picks, at the protocol's 10 changes x 3 seeds with
@@ -22,8 +25,8 @@
 #           U(0.5, 1.0) at lr 1e-2 (HalfCheetah keeps U(0.3, 0.7): its cells are the protocol's).
 #           Seed 0's universal policies are the range study's (same cache keys).  Hopper's
 #           default since 2026-12-21: its files moved to results/protocol/casehopper, Table VII's
-# Usage: bash reproduce/recipes/run_like_authors.sh [ranges] [start] [navigation] [torso] [chosen]
-#        (default: ranges start navigation torso, in order)
+# Usage: bash reproduce/recipes/run_like_authors.sh [ranges] [start] [navigation] [puddle] [torso] [chosen]
+#        (default: ranges start navigation puddle torso, in order)
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 D=results/locomotion/like-authors
@@ -37,7 +40,7 @@ baselines() {   # robot, folder under $D, baseline or all, extra flags...
       --workers 2 --resume --quiet --out "$out" "$@" >> $runlog 2>&1 || return 1
   done
 }
-for set in ${@:-ranges start navigation torso}; do
+for set in ${@:-ranges start navigation puddle torso}; do
   case $set in
     ranges)
       # (the wide ranges' SO-CMA is the authors' line: Hopper U(0.5, 1.0), HalfCheetah U(0.5, 2.0))
@@ -71,6 +74,10 @@ for set in ${@:-ranges start navigation torso}; do
       log "--table 6 --tasks authors --puddle-rule point, 10 x 3" results/navigation/authors-tasks/run.log
       nice python run.py --table 6 --tasks authors --puddle-rule point --workers 2 \
         --out results/navigation/authors-tasks >> results/navigation/authors-tasks/run.log 2>&1 || exit 1 ;;
+    puddle)
+      log "--case 3 --metric all --tasks authors (segment), 10 x 3" results/navigation/authors-tasks/segment/run.log
+      nice python run.py --case 3 --metric all --runs 10 --seeds 3 --tasks authors --workers 2 \
+        --out results/navigation/authors-tasks/segment >> results/navigation/authors-tasks/segment/run.log 2>&1 || exit 1 ;;
     torso)
       log "halfcheetah --metric all --torso xpos, 10 x 1" $D/torso/run.log
       nice python run.py --case halfcheetah --metric all --runs 10 --seeds 1 --torso xpos --workers 2 \
@@ -84,6 +91,6 @@ for set in ${@:-ranges start navigation torso}; do
       log "hopper --baseline all --train-velocities 0.5,1.0, 10 x 3" $D/chosen/run.log
       nice python run.py --case hopper --baseline all --metric none --runs 10 --seeds 3 --train-velocities 0.5,1.0 \
         --workers 2 --out $D/chosen >> $D/chosen/run.log 2>&1 || exit 1 ;;
-    *) echo "bash reproduce/recipes/run_like_authors.sh: unknown set $set (ranges, start, navigation, torso, chosen)" >&2; exit 2 ;;
+    *) echo "bash reproduce/recipes/run_like_authors.sh: unknown set $set (ranges, start, navigation, puddle, torso, chosen)" >&2; exit 2 ;;
   esac
 done
